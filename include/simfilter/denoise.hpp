@@ -1,0 +1,120 @@
+// simfilter/denoise.hpp: the similarity-based filter (Digne 2012) and its baselines.
+#pragma once
+#include <array>
+#include <cstddef>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "simfilter/cloud.hpp"
+
+namespace simfilter {
+
+enum class Backend { Auto, OpenCL, Reference };
+
+/// What each descriptor node samples (ALGORITHM.md section 4).
+enum class DescriptorValue {
+  HeightOfV,     ///< <V(q), n(p)>: the high-frequency field
+  HeightOfGraph  ///< <q - p_S, n(p)>: the noisy point over the tangent plane
+};
+
+/// How scattered samples become grid-node values.
+enum class Interpolation {
+  NormalizedGaussian,  ///< Shepard / Nadaraya-Watson, width rbf_width grid spacings
+  RbfSolve             ///< Gaussian RBF system with a small ridge, nearest samples only
+};
+
+/// How PCA normals are oriented.
+enum class NormalOrientation {
+  Auto,              ///< agree with input normals (nx, ny, nz) if present, else AwayFromCentroid
+  AwayFromCentroid,  ///< <n, p - centroid of the cloud> >= 0
+  TowardsViewpoint,  ///< <n, viewpoint - p> >= 0
+  InputNormals       ///< agree with input normals; error if the file has none
+};
+
+/// Progress callback: stage name and fraction done in [0, 1]. Return false to cancel
+/// (the call then throws simfilter::Cancelled and leaves the cloud unchanged).
+using ProgressFn = std::function<bool(const std::string& stage, double fraction)>;
+
+/// Every parameter of the filter, with its unit and default.
+struct DenoiseParams {
+  double radius = 0.0;        ///< ball radius, input length units; 0 = estimate from `neighbors`
+  int neighbors = 30;         ///< mean ball count for the automatic radius (paper section 7.2)
+  int mcm_iterations = 8;     ///< MCM projection steps for the smooth base
+  int grid = 4;               ///< descriptor is grid x grid nodes over [-r, r]^2
+  double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
+  double sigma_scale = 0.5;   ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
+  int search = 1;             ///< candidate block half-width, in cells (1 = the 27-cell block)
+  DescriptorValue descriptor_value = DescriptorValue::HeightOfV;
+  Interpolation interpolation = Interpolation::NormalizedGaussian;
+  double rbf_width = 1.0;     ///< interpolation kernel width, in grid spacings (2r / grid)
+  NormalOrientation orientation = NormalOrientation::Auto;
+  std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
+  int passes = 1;             ///< whole-filter passes (>1: sigma re-estimated each pass)
+  Backend backend = Backend::Auto;
+  std::string device;         ///< OpenCL device selector ("" = first GPU, else first device)
+  int threads = 0;            ///< host threads, 0 = all
+  ProgressFn progress;        ///< optional
+};
+
+/// Parameters of the bilateral baseline (ALGORITHM.md section 7).
+struct BilateralParams {
+  double radius = 0.0;      ///< 0 = estimate from neighbors
+  int neighbors = 30;
+  double sigma_d = 0.0;     ///< spatial width, length units; 0 = radius / 2
+  double sigma_n = 0.0;     ///< normal-offset width, length units; 0 = from the noise estimate
+  int iterations = 1;
+  NormalOrientation orientation = NormalOrientation::Auto;
+  Backend backend = Backend::Auto;
+  std::string device;
+  int threads = 0;
+  ProgressFn progress;
+};
+
+struct StageTime {
+  std::string name;
+  double seconds = 0.0;   ///< wall time on the host
+  double device_seconds = 0.0;  ///< OpenCL event-profiled kernel time, 0 for the reference
+};
+
+/// What a run did.
+struct DenoiseReport {
+  std::string backend;      ///< "reference" or "opencl"
+  std::string device;       ///< OpenCL device name, empty for the reference
+  double radius = 0.0;      ///< ball radius used, length units
+  double sigma = 0.0;       ///< similarity width used (last pass), length units
+  int octree_level = 0;
+  std::size_t points = 0;
+  std::size_t invalid = 0;     ///< NaN / infinite coordinates, left untouched
+  std::size_t isolated = 0;    ///< fewer than 4 points in the ball at some stage, not moved there
+  std::size_t degenerate = 0;  ///< frames with a near-zero eigen-gap (deterministic tangent used)
+  std::vector<StageTime> stages;
+  double total_seconds = 0.0;
+};
+
+/// Per-point fields `denoise` can add to the cloud as extra attributes ("--dump").
+struct DumpFields {
+  bool smooth = false;      ///< smooth_x, smooth_y, smooth_z (p_S, absolute)
+  bool height = false;      ///< v_x, v_y, v_z (V = p - p_S)
+  bool normal = false;      ///< n_x, n_y, n_z
+  bool tangent = false;     ///< t1_x, t1_y, t1_z
+  bool descriptor = false;  ///< desc_0 .. desc_{G*G-1}
+  bool weight_sum = false;  ///< weight_sum
+  bool candidates = false;  ///< candidate_count
+};
+
+/// Denoise the cloud in place: positions change, count, order and every attribute are kept.
+DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params = {},
+                      const DumpFields& dump = {});
+
+/// MCM smoothing alone (the isotropic baseline): params.mcm_iterations projection steps.
+DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params = {});
+
+/// The bilateral baseline.
+DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params = {});
+
+/// Similarity of every point to point `index` (exp(-d2/sigma^2), in [0, 1]), as in Fig. 6.
+std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
+                                 const DenoiseParams& params = {}, DenoiseReport* report = nullptr);
+
+}  // namespace simfilter

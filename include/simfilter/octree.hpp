@@ -1,0 +1,96 @@
+// simfilter/octree.hpp: a single-level linear octree (Morton-sorted cells) for ball and
+// similarity-candidate queries, shared by the CPU reference and, as plain arrays, by the kernels.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace simfilter {
+
+/// The cubic grid of one octree level: cell (i, j, k) spans min + [i, i+1) * cell along x, etc.
+/// Cell coordinates are computed by sf_cell_coord() in kernels/common/sf_morton.h, the same
+/// code on host and device, so both agree bit for bit.
+struct OctreeGrid {
+  float min[3] = {0.f, 0.f, 0.f};  ///< lower corner of the enclosing cube
+  float cell = 1.f;                ///< cell edge h = E / 2^level, >= the requested edge
+  float inv_cell = 1.f;            ///< 1 / cell, as used in the cell-coordinate computation
+  int level = 0;                   ///< 0..21
+  std::uint32_t dim = 1;           ///< cells per axis, 2^level
+};
+
+/// Linear octree over the finite points of a cloud. Points with a NaN or infinite coordinate
+/// are not indexed (never anyone's neighbour). Not thread-safe to build; const queries are.
+class Octree {
+ public:
+  static constexpr std::uint32_t kNone = 0xffffffffu;
+
+  /// Build over n points, choosing the deepest level whose cell edge is >= min_cell_edge
+  /// (the ball radius), on a cube enclosing the finite points' bounding box. Degenerate boxes
+  /// (flat, a line, one point) are handled. threads = 0: use all hardware threads.
+  void build(const float* x, const float* y, const float* z, std::size_t n, float min_cell_edge,
+             int threads = 0);
+
+  const OctreeGrid& grid() const { return grid_; }
+  std::size_t num_input() const { return rank_.size(); }   ///< n given to build()
+  std::size_t num_points() const { return order_.size(); } ///< finite points indexed
+  std::size_t num_cells() const { return cell_key_.size(); }
+
+  // Points sorted by Morton key (stable: equal keys keep input order), structure of arrays.
+  const std::vector<float>& sorted_x() const { return sx_; }
+  const std::vector<float>& sorted_y() const { return sy_; }
+  const std::vector<float>& sorted_z() const { return sz_; }
+  const std::vector<std::uint64_t>& point_keys() const { return point_key_; }
+  /// sorted slot -> input index
+  const std::vector<std::uint32_t>& order() const { return order_; }
+  /// input index -> sorted slot, kNone for an invalid point
+  const std::vector<std::uint32_t>& rank() const { return rank_; }
+  /// sorted slot -> index of its cell in the cell table
+  const std::vector<std::uint32_t>& point_cell() const { return point_cell_; }
+
+  // Cell table of non-empty cells, ascending key.
+  const std::vector<std::uint64_t>& cell_keys() const { return cell_key_; }
+  const std::vector<std::uint32_t>& cell_start() const { return cell_start_; }
+  const std::vector<std::uint32_t>& cell_count() const { return cell_count_; }
+
+  /// Morton key of the cell holding a position (clamped to the grid).
+  std::uint64_t key_of(float x, float y, float z) const;
+  /// Index in the cell table of a key, or kNone if that cell is empty.
+  std::uint32_t find_cell(std::uint64_t key) const;
+
+  /// Non-empty cells of the (2h+1)^3 block around the cell of a position, in canonical order:
+  /// dz outermost, then dy, then dx, each from -h to +h. Appends cell-table indices to out.
+  void block_cells(float x, float y, float z, int halfwidth, std::vector<std::uint32_t>& out) const;
+
+  /// Sorted slots of every point q with |q - p|^2 <= r^2 (inclusive; p itself included when it
+  /// is a point of the cloud), in canonical order: block cells as above, then sorted order
+  /// within a cell. Distances use sf_dist2() of sf_morton.h. Appends to out.
+  void ball(float x, float y, float z, float r, std::vector<std::uint32_t>& out) const;
+
+  /// Sorted slots of every point in the (2h+1)^3 block of cells around the cell of p, in
+  /// canonical order (the similarity candidates). Appends to out.
+  void candidates(float x, float y, float z, int halfwidth, std::vector<std::uint32_t>& out) const;
+
+  /// The block half-width that makes a ball of radius r lie inside the block: ceil(r / cell).
+  int halfwidth_for(float r) const;
+
+ private:
+  OctreeGrid grid_;
+  std::vector<float> sx_, sy_, sz_;
+  std::vector<std::uint64_t> point_key_;
+  std::vector<std::uint32_t> order_, rank_, point_cell_;
+  std::vector<std::uint64_t> cell_key_;
+  std::vector<std::uint32_t> cell_start_, cell_count_;
+  std::vector<std::uint64_t> scratch_keys_;
+  std::vector<std::uint32_t> scratch_idx_;
+};
+
+/// The radius at which a ball holds k points on average (self included), from a fixed-seed
+/// sample of up to `sample` finite points counted against the whole cloud. Deterministic.
+float estimate_radius(const float* x, const float* y, const float* z, std::size_t n, int k = 30,
+                      std::size_t sample = 10000, std::uint64_t seed = 0x5eed5eedULL);
+
+/// Mean nearest-neighbour spacing of a fixed-seed sample (for `simfilter info`).
+float estimate_spacing(const float* x, const float* y, const float* z, std::size_t n,
+                       std::size_t sample = 2000, std::uint64_t seed = 0x5eed5eedULL);
+
+}  // namespace simfilter

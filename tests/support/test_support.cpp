@@ -1,0 +1,81 @@
+// test_support.cpp: implementation of the shared test helpers.
+#include "support/test_support.hpp"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace simfilter_test {
+
+std::string data_dir() {
+  if (const char* env = std::getenv("SIMFILTER_DATA_DIR")) {
+    if (fs::is_directory(env)) return env;
+  }
+  if (fs::is_directory(SIMFILTER_TEST_DATA_DIR)) return SIMFILTER_TEST_DATA_DIR;
+  return "";
+}
+
+std::string data_file(const std::string& rel) {
+  const std::string d = data_dir();
+  return d.empty() ? std::string() : (fs::path(d) / rel).string();
+}
+
+bool has_data(const std::string& rel) {
+  const std::string f = data_file(rel);
+  return !f.empty() && fs::exists(f);
+}
+
+namespace {
+struct TempRoot {
+  std::string path;
+  ~TempRoot() {
+    std::error_code ec;
+    if (!path.empty()) fs::remove_all(path, ec);
+  }
+};
+TempRoot g_root;
+std::mutex g_mutex;
+int g_counter = 0;
+}  // namespace
+
+std::string temp_dir() {
+  std::lock_guard<std::mutex> lock(g_mutex);
+  if (g_root.path.empty()) {
+    std::string tmpl = (fs::temp_directory_path() / "simfilter_test_XXXXXX").string();
+    std::vector<char> buf(tmpl.begin(), tmpl.end());
+    buf.push_back('\0');
+    if (!mkdtemp(buf.data())) std::abort();
+    g_root.path = buf.data();
+  }
+  fs::path p = fs::path(g_root.path) / ("t" + std::to_string(g_counter++));
+  fs::create_directories(p);
+  return p.string();
+}
+
+int run_cli(const std::string& args, std::string* output) {
+  const std::string cmd = std::string("'") + SIMFILTER_CLI_PATH + "' " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return -1;
+  std::array<char, 4096> buf{};
+  std::string out;
+  size_t got;
+  while ((got = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), got);
+  const int status = pclose(pipe);
+  if (output) *output = out;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+bool in_ci() {
+  const char* ci = std::getenv("CI");
+  return ci && std::string(ci) == "true";
+}
+
+}  // namespace simfilter_test

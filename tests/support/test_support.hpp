@@ -1,0 +1,25 @@
+// test_support.hpp: helpers shared by the tests (data folder, temporary folders, running the CLI).
+#pragma once
+#include <cstdint>
+#include <string>
+
+namespace simfilter_test {
+
+/// Folder of the real clouds (../shared/data), or "" if absent. Tests that need it skip when
+/// it is absent, except under CI=true where its absence is a failure.
+std::string data_dir();
+/// Path of a file under data_dir(); calls GTEST_SKIP-compatible logic via has_data().
+std::string data_file(const std::string& rel);
+bool has_data(const std::string& rel);
+
+/// A fresh empty folder under the system temp dir, removed at process exit.
+std::string temp_dir();
+
+/// Run the simfilter CLI with the given argument string; returns the exit code and captures
+/// stdout+stderr into *output.
+int run_cli(const std::string& args, std::string* output = nullptr);
+
+/// True when running under CI (environment CI=true).
+bool in_ci();
+
+}  // namespace simfilter_test
