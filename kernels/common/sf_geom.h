@@ -1,0 +1,301 @@
+/* sf_geom.h: float32 vector helpers, the symmetric 3x3 eigen solver and the per-point formulas of
+ * the filter, in the C subset that compiles both as C++17 and as OpenCL C 1.2. */
+#ifndef SF_GEOM_H
+#define SF_GEOM_H
+
+/* Every expression here is evaluated left to right, one rounding per operation: host builds use
+ * -std=c++17 (no FP contraction), kernels must say `#pragma OPENCL FP_CONTRACT OFF` and should be
+ * built with -cl-fp32-correctly-rounded-divide-sqrt so that / and sqrt round as on the host. */
+
+#ifdef __OPENCL_VERSION__
+#ifndef SF_INLINE
+#define SF_INLINE inline
+#endif
+#define SF_SQRT(x) sqrt(x)
+#define SF_FABS(x) fabs(x)
+#define SF_EXP(x) exp(x)
+#else
+#include <math.h>
+#ifndef SF_INLINE
+#define SF_INLINE static inline
+#endif
+#define SF_SQRT(x) sqrtf(x)
+#define SF_FABS(x) fabsf(x)
+#define SF_EXP(x) expf(x)
+#endif
+
+/* Jacobi sweeps: cyclic Jacobi converges quadratically; 3x3 float matrices are diagonal to
+ * rounding after 4 sweeps, 6 leave a margin. Fixed so host and device do identical work. */
+#define SF_JACOBI_SWEEPS 6
+
+/* Point flags (one byte per point). */
+#define SF_FLAG_ISOLATED_MCM 1u /* fewer than 4 in the ball in some MCM step: not moved there */
+#define SF_FLAG_ISOLATED 2u     /* fewer than 4 in the ball on the smooth cloud: no frame */
+#define SF_FLAG_DEGENERATE 4u   /* frame from the fallback tangent (near-zero eigen-gap) */
+#define SF_FLAG_BILATERAL 8u    /* fewer than 4 in the ball in some bilateral step */
+
+/* Minimum ball count (self included) to fit a plane. */
+#define SF_MIN_BALL 4u
+
+typedef struct {
+  float x, y, z;
+} sf_vec3;
+
+/* Symmetric 3x3 matrix, upper triangle. */
+typedef struct {
+  float a00, a01, a02, a11, a12, a22;
+} sf_sym3;
+
+/* Eigen-decomposition: val ascending, vec[k] the unit eigenvector of val[k]. */
+typedef struct {
+  float val[3];
+  sf_vec3 vec[3];
+} sf_eig3;
+
+SF_INLINE sf_vec3 sf_v3(float x, float y, float z) {
+  sf_vec3 r;
+  r.x = x;
+  r.y = y;
+  r.z = z;
+  return r;
+}
+SF_INLINE sf_vec3 sf_add(sf_vec3 a, sf_vec3 b) { return sf_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
+SF_INLINE sf_vec3 sf_sub(sf_vec3 a, sf_vec3 b) { return sf_v3(a.x - b.x, a.y - b.y, a.z - b.z); }
+SF_INLINE sf_vec3 sf_scale(sf_vec3 a, float s) { return sf_v3(a.x * s, a.y * s, a.z * s); }
+SF_INLINE float sf_dot(sf_vec3 a, sf_vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+SF_INLINE sf_vec3 sf_cross(sf_vec3 a, sf_vec3 b) {
+  return sf_v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
+}
+SF_INLINE float sf_norm(sf_vec3 a) { return SF_SQRT(sf_dot(a, a)); }
+/* Unit vector along a; the zero vector stays zero. */
+SF_INLINE sf_vec3 sf_normalize(sf_vec3 a) {
+  float l = sf_norm(a);
+  if (l > 0.0f) return sf_scale(a, 1.0f / l);
+  return a;
+}
+
+SF_INLINE sf_sym3 sf_sym3_zero(void) {
+  sf_sym3 m;
+  m.a00 = 0.0f;
+  m.a01 = 0.0f;
+  m.a02 = 0.0f;
+  m.a11 = 0.0f;
+  m.a12 = 0.0f;
+  m.a22 = 0.0f;
+  return m;
+}
+/* m + d d^T */
+SF_INLINE sf_sym3 sf_sym3_add_outer(sf_sym3 m, sf_vec3 d) {
+  m.a00 = m.a00 + d.x * d.x;
+  m.a01 = m.a01 + d.x * d.y;
+  m.a02 = m.a02 + d.x * d.z;
+  m.a11 = m.a11 + d.y * d.y;
+  m.a12 = m.a12 + d.y * d.z;
+  m.a22 = m.a22 + d.z * d.z;
+  return m;
+}
+/* m + w d d^T (weighted accumulation) */
+SF_INLINE sf_sym3 sf_sym3_add_outer_w(sf_sym3 m, sf_vec3 d, float w) {
+  sf_vec3 wd = sf_scale(d, w);
+  m.a00 = m.a00 + wd.x * d.x;
+  m.a01 = m.a01 + wd.x * d.y;
+  m.a02 = m.a02 + wd.x * d.z;
+  m.a11 = m.a11 + wd.y * d.y;
+  m.a12 = m.a12 + wd.y * d.z;
+  m.a22 = m.a22 + wd.z * d.z;
+  return m;
+}
+SF_INLINE sf_sym3 sf_sym3_scale(sf_sym3 m, float s) {
+  m.a00 = m.a00 * s;
+  m.a01 = m.a01 * s;
+  m.a02 = m.a02 * s;
+  m.a11 = m.a11 * s;
+  m.a12 = m.a12 * s;
+  m.a22 = m.a22 * s;
+  return m;
+}
+
+/* One Jacobi rotation annihilating a[p][q] (p < q, r the third index), accumulated into v. */
+SF_INLINE void sf_jacobi_rotate(float a[3][3], float v[3][3], int p, int q, int r) {
+  float apq = a[p][q];
+  if (apq == 0.0f) return;
+  float theta = (a[q][q] - a[p][p]) / (2.0f * apq);
+  float at = SF_FABS(theta);
+  float t;
+  if (at > 1.0e18f) {
+    t = 0.5f / theta; /* theta^2 would overflow; t = 1/(2 theta) to float precision */
+  } else {
+    t = 1.0f / (at + SF_SQRT(theta * theta + 1.0f));
+    if (theta < 0.0f) t = -t;
+  }
+  float c = 1.0f / SF_SQRT(t * t + 1.0f);
+  float s = t * c;
+  float arp = a[r][p];
+  float arq = a[r][q];
+  a[p][p] = a[p][p] - t * apq;
+  a[q][q] = a[q][q] + t * apq;
+  a[p][q] = 0.0f;
+  a[q][p] = 0.0f;
+  a[r][p] = c * arp - s * arq;
+  a[p][r] = a[r][p];
+  a[r][q] = s * arp + c * arq;
+  a[q][r] = a[r][q];
+  for (int k = 0; k < 3; ++k) {
+    float vkp = v[k][p];
+    float vkq = v[k][q];
+    v[k][p] = c * vkp - s * vkq;
+    v[k][q] = s * vkp + c * vkq;
+  }
+}
+
+/* Eigenvalues (ascending) and unit eigenvectors of a symmetric 3x3 matrix by cyclic Jacobi with a
+ * fixed sweep count. The matrix is scaled by its largest entry first (scale invariance, no
+ * under/overflow). Ties in eigenvalue keep the Jacobi order (stable sort). Each eigenvector's
+ * sign is fixed: its component of largest magnitude (first one on ties) is positive. */
+SF_INLINE sf_eig3 sf_eig_sym3(sf_sym3 m) {
+  sf_eig3 e;
+  float a[3][3];
+  float v[3][3];
+  float s = SF_FABS(m.a00);
+  if (SF_FABS(m.a01) > s) s = SF_FABS(m.a01);
+  if (SF_FABS(m.a02) > s) s = SF_FABS(m.a02);
+  if (SF_FABS(m.a11) > s) s = SF_FABS(m.a11);
+  if (SF_FABS(m.a12) > s) s = SF_FABS(m.a12);
+  if (SF_FABS(m.a22) > s) s = SF_FABS(m.a22);
+  float inv = s > 0.0f ? 1.0f / s : 0.0f;
+  a[0][0] = m.a00 * inv;
+  a[0][1] = m.a01 * inv;
+  a[0][2] = m.a02 * inv;
+  a[1][1] = m.a11 * inv;
+  a[1][2] = m.a12 * inv;
+  a[2][2] = m.a22 * inv;
+  a[1][0] = a[0][1];
+  a[2][0] = a[0][2];
+  a[2][1] = a[1][2];
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) v[i][j] = i == j ? 1.0f : 0.0f;
+  for (int sweep = 0; sweep < SF_JACOBI_SWEEPS; ++sweep) {
+    sf_jacobi_rotate(a, v, 0, 1, 2);
+    sf_jacobi_rotate(a, v, 0, 2, 1);
+    sf_jacobi_rotate(a, v, 1, 2, 0);
+  }
+  int idx[3];
+  idx[0] = 0;
+  idx[1] = 1;
+  idx[2] = 2;
+  /* stable 3-element sort by eigenvalue, ascending */
+  if (a[idx[1]][idx[1]] < a[idx[0]][idx[0]]) {
+    int t = idx[0];
+    idx[0] = idx[1];
+    idx[1] = t;
+  }
+  if (a[idx[2]][idx[2]] < a[idx[1]][idx[1]]) {
+    int t = idx[1];
+    idx[1] = idx[2];
+    idx[2] = t;
+    if (a[idx[1]][idx[1]] < a[idx[0]][idx[0]]) {
+      t = idx[0];
+      idx[0] = idx[1];
+      idx[1] = t;
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    int c = idx[k];
+    e.val[k] = a[c][c] * s;
+    sf_vec3 u = sf_v3(v[0][c], v[1][c], v[2][c]);
+    float ax = SF_FABS(u.x), ay = SF_FABS(u.y), az = SF_FABS(u.z);
+    float big = u.x;
+    if (ay > ax && ay >= az) big = u.y;
+    else if (az > ax && az > ay) big = u.z;
+    e.vec[k] = big < 0.0f ? sf_scale(u, -1.0f) : u;
+  }
+  return e;
+}
+
+/* Unit tangent from the coordinate axis least aligned with n (first axis on ties), projected on
+ * the tangent plane: the deterministic fallback where the normal covariance is degenerate. */
+SF_INLINE sf_vec3 sf_fallback_tangent(sf_vec3 n) {
+  float ax = SF_FABS(n.x), ay = SF_FABS(n.y), az = SF_FABS(n.z);
+  sf_vec3 e = sf_v3(1.0f, 0.0f, 0.0f);
+  if (ay < ax && ay <= az) e = sf_v3(0.0f, 1.0f, 0.0f);
+  else if (az < ax && az < ay) e = sf_v3(0.0f, 0.0f, 1.0f);
+  return sf_normalize(sf_sub(e, sf_scale(n, sf_dot(e, n))));
+}
+
+/* Index of node (i, j) of a G x G descriptor: i along t1 (x), j along t2 (y). */
+#define SF_NODE(i, j, g) ((j) * (g) + (i))
+
+/* Orientation rule (ALGORITHM.md section 4): 1 if the frame (-t1, -t2) must be used, 0 to keep
+ * (t1, t2). The first quadrant is the nodes with i >= G/2 and j >= G/2 (integer division: for odd
+ * G that is x >= 0, y >= 0). Under the 180-degree rotation node (i, j) becomes (G-1-i, G-1-j),
+ * so the flipped frame's first quadrant is i <= (G-1)/2, j <= (G-1)/2 of the current grid. Flip
+ * only if its standard deviation is strictly larger (ties keep the frame). Two-pass population
+ * variance, nodes visited j-major, then i, ascending. d points to private memory in OpenCL. */
+SF_INLINE int sf_orientation_flip(const float* d, int g) {
+  int h = g / 2;
+  int lo = (g - 1) / 2; /* last index of the flipped quadrant */
+  float m_keep = 0.0f, m_flip = 0.0f;
+  int cnt = 0;
+  for (int j = h; j < g; ++j)
+    for (int i = h; i < g; ++i) {
+      m_keep = m_keep + d[SF_NODE(i, j, g)];
+      ++cnt;
+    }
+  for (int j = 0; j <= lo; ++j)
+    for (int i = 0; i <= lo; ++i) m_flip = m_flip + d[SF_NODE(i, j, g)];
+  m_keep = m_keep / (float)cnt;
+  m_flip = m_flip / (float)cnt;
+  float v_keep = 0.0f, v_flip = 0.0f;
+  for (int j = h; j < g; ++j)
+    for (int i = h; i < g; ++i) {
+      float t = d[SF_NODE(i, j, g)] - m_keep;
+      v_keep = v_keep + t * t;
+    }
+  for (int j = 0; j <= lo; ++j)
+    for (int i = 0; i <= lo; ++i) {
+      float t = d[SF_NODE(i, j, g)] - m_flip;
+      v_flip = v_flip + t * t;
+    }
+  return v_flip > v_keep ? 1 : 0;
+}
+
+/* The descriptor seen from the flipped frame: node (i, j) <-> (G-1-i, G-1-j), in place. */
+SF_INLINE void sf_rotate180(float* d, int g) {
+  int n = g * g;
+  for (int k = 0; k < n / 2; ++k) {
+    float t = d[k];
+    d[k] = d[n - 1 - k];
+    d[n - 1 - k] = t;
+  }
+}
+
+/* Solve A x = b in place for a symmetric positive definite n x n matrix (row-major, full storage)
+ * by Cholesky; b receives x. Returns 0 if a pivot is not positive (x then undefined). Used by the
+ * ridge RBF interpolation. Pointers are private memory in OpenCL. */
+SF_INLINE int sf_cholesky_solve(float* a, float* b, int n) {
+  for (int j = 0; j < n; ++j) {
+    float d = a[j * n + j];
+    for (int k = 0; k < j; ++k) d = d - a[j * n + k] * a[j * n + k];
+    if (!(d > 0.0f)) return 0;
+    d = SF_SQRT(d);
+    a[j * n + j] = d;
+    for (int i = j + 1; i < n; ++i) {
+      float s = a[i * n + j];
+      for (int k = 0; k < j; ++k) s = s - a[i * n + k] * a[j * n + k];
+      a[i * n + j] = s / d;
+    }
+  }
+  for (int i = 0; i < n; ++i) { /* L y = b */
+    float s = b[i];
+    for (int k = 0; k < i; ++k) s = s - a[i * n + k] * b[k];
+    b[i] = s / a[i * n + i];
+  }
+  for (int i = n - 1; i >= 0; --i) { /* L^T x = y */
+    float s = b[i];
+    for (int k = i + 1; k < n; ++k) s = s - a[k * n + i] * b[k];
+    b[i] = s / a[i * n + i];
+  }
+  return 1;
+}
+
+#endif /* SF_GEOM_H */

@@ -1,0 +1,163 @@
+// test_reference_geom.cpp: the shared float32 geometry of kernels/common/sf_geom.h against Eigen.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <random>
+
+#include "common/sf_geom.h"
+
+namespace {
+
+Eigen::Matrix3d to_eigen(const sf_sym3& m) {
+  Eigen::Matrix3d a;
+  a << m.a00, m.a01, m.a02, m.a01, m.a11, m.a12, m.a02, m.a12, m.a22;
+  return a;
+}
+
+// Random symmetric matrix with a chosen spectrum and random rotation.
+sf_sym3 random_sym(std::mt19937& rng, double l0, double l1, double l2) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  Eigen::Matrix3d q =
+      Eigen::Quaterniond(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+  Eigen::Matrix3d a = q * Eigen::Vector3d(l0, l1, l2).asDiagonal() * q.transpose();
+  sf_sym3 m;
+  m.a00 = float(a(0, 0));
+  m.a01 = float(a(0, 1));
+  m.a02 = float(a(0, 2));
+  m.a11 = float(a(1, 1));
+  m.a12 = float(a(1, 2));
+  m.a22 = float(a(2, 2));
+  return m;
+}
+
+TEST(SfGeom, EigenMatchesEigenLibraryOnRandomMatrices) {
+  const unsigned seed = 20120616;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst_val = 0.0, worst_res = 0.0, worst_orth = 0.0;
+  for (int t = 0; t < 20000; ++t) {
+    // Spread of scales (covariances of radius 1e-3 .. 1e3 balls) and of eigen-gaps.
+    const double scale = std::pow(10.0, 6.0 * u(rng));
+    double l[3] = {u(rng) * scale, u(rng) * scale, u(rng) * scale};
+    if (t % 5 == 0) l[1] = l[0];  // repeated eigenvalue
+    const sf_sym3 m = random_sym(rng, l[0], l[1], l[2]);
+    const Eigen::Matrix3d a = to_eigen(m);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(a);
+    const sf_eig3 e = sf_eig_sym3(m);
+    const double norm = a.norm();
+    for (int k = 0; k < 3; ++k) {
+      SCOPED_TRACE("seed " + std::to_string(seed) + " trial " + std::to_string(t));
+      worst_val = std::max(worst_val, std::abs(e.val[k] - es.eigenvalues()(k)) / norm);
+      const Eigen::Vector3d v(e.vec[k].x, e.vec[k].y, e.vec[k].z);
+      worst_res = std::max(worst_res, (a * v - e.val[k] * v).norm() / norm);
+      for (int j = 0; j < 3; ++j) {
+        const Eigen::Vector3d w(e.vec[j].x, e.vec[j].y, e.vec[j].z);
+        worst_orth = std::max(worst_orth, std::abs(v.dot(w) - (j == k ? 1.0 : 0.0)));
+      }
+    }
+    ASSERT_LE(e.val[0], e.val[1]);
+    ASSERT_LE(e.val[1], e.val[2]);
+  }
+  // float32 has eps 6e-8; a few roundings per rotation over 6 sweeps stay well under 1e-6.
+  EXPECT_LT(worst_val, 1e-6) << "seed " << seed;
+  EXPECT_LT(worst_res, 2e-6) << "seed " << seed;
+  EXPECT_LT(worst_orth, 2e-6) << "seed " << seed;
+}
+
+TEST(SfGeom, EigenOfDiagonalAndZeroMatrices) {
+  sf_sym3 m = sf_sym3_zero();
+  m.a00 = 3.f;
+  m.a11 = 1.f;
+  m.a22 = 2.f;
+  sf_eig3 e = sf_eig_sym3(m);
+  EXPECT_EQ(e.val[0], 1.f);
+  EXPECT_EQ(e.val[1], 2.f);
+  EXPECT_EQ(e.val[2], 3.f);
+  EXPECT_EQ(e.vec[0].y, 1.f);
+  EXPECT_EQ(e.vec[1].z, 1.f);
+  EXPECT_EQ(e.vec[2].x, 1.f);
+  e = sf_eig_sym3(sf_sym3_zero());
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(e.val[k], 0.f);
+    EXPECT_EQ(sf_norm(e.vec[k]), 1.f);
+  }
+}
+
+TEST(SfGeom, EigenvectorSignIsCanonical) {
+  // Largest-magnitude component positive, whatever the input's rotation.
+  std::mt19937 rng(7);
+  for (int t = 0; t < 1000; ++t) {
+    const sf_eig3 e = sf_eig_sym3(random_sym(rng, 1.0, 2.0, 5.0));
+    for (int k = 0; k < 3; ++k) {
+      const float c[3] = {e.vec[k].x, e.vec[k].y, e.vec[k].z};
+      int big = 0;
+      for (int j = 1; j < 3; ++j)
+        if (std::abs(c[j]) > std::abs(c[big])) big = j;
+      EXPECT_GT(c[big], 0.f) << "seed 7 trial " << t;
+    }
+  }
+}
+
+TEST(SfGeom, FallbackTangentIsUnitAndTangent) {
+  std::mt19937 rng(11);
+  std::normal_distribution<float> g(0.f, 1.f);
+  for (int t = 0; t < 1000; ++t) {
+    const sf_vec3 n = sf_normalize(sf_v3(g(rng), g(rng), g(rng)));
+    const sf_vec3 f = sf_fallback_tangent(n);
+    EXPECT_NEAR(sf_norm(f), 1.f, 1e-6f) << "seed 11 trial " << t;
+    EXPECT_NEAR(sf_dot(f, n), 0.f, 1e-6f) << "seed 11 trial " << t;
+  }
+  // Axis least aligned with n = (0, 0, 1) is x (first on ties).
+  const sf_vec3 f = sf_fallback_tangent(sf_v3(0.f, 0.f, 1.f));
+  EXPECT_EQ(f.x, 1.f);
+  EXPECT_EQ(f.y, 0.f);
+}
+
+TEST(SfGeom, OrientationRuleEvenAndOddGrids) {
+  // G = 4: keep-quadrant nodes i, j in {2, 3}; flipped quadrant i, j in {0, 1}.
+  float d[16] = {0};
+  d[SF_NODE(3, 3, 4)] = 1.f;  // variance in the first quadrant: keep
+  EXPECT_EQ(sf_orientation_flip(d, 4), 0);
+  float e[16] = {0};
+  e[SF_NODE(0, 1, 4)] = 1.f;  // variance only in the opposite quadrant: flip
+  EXPECT_EQ(sf_orientation_flip(e, 4), 1);
+  float z[16] = {0};
+  EXPECT_EQ(sf_orientation_flip(z, 4), 0);  // tie keeps the frame
+  // G = 3: x >= 0, y >= 0 is i, j in {1, 2}; flipped is i, j in {0, 1}; the centre is in both.
+  float f[9] = {0};
+  f[SF_NODE(2, 2, 3)] = 1.f;
+  EXPECT_EQ(sf_orientation_flip(f, 3), 0);
+  float h[9] = {0};
+  h[SF_NODE(0, 0, 3)] = 1.f;
+  EXPECT_EQ(sf_orientation_flip(h, 3), 1);
+  // After rotating, the rule keeps: the rule applied to the rotated grid never flips again.
+  sf_rotate180(h, 3);
+  EXPECT_EQ(h[SF_NODE(2, 2, 3)], 1.f);
+  EXPECT_EQ(sf_orientation_flip(h, 3), 0);
+}
+
+TEST(SfGeom, CholeskySolvesSpdSystem) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const int n = 32;
+  Eigen::MatrixXd m(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) m(i, j) = u(rng);
+  Eigen::MatrixXd a = m * m.transpose() + n * Eigen::MatrixXd::Identity(n, n);
+  Eigen::VectorXd b(n);
+  for (int i = 0; i < n; ++i) b(i) = u(rng);
+  std::vector<float> af(n * n), bf(n);
+  for (int i = 0; i < n; ++i) {
+    bf[i] = float(b(i));
+    for (int j = 0; j < n; ++j) af[i * n + j] = float(a(i, j));
+  }
+  ASSERT_EQ(sf_cholesky_solve(af.data(), bf.data(), n), 1);
+  const Eigen::VectorXd x = a.ldlt().solve(b);
+  for (int i = 0; i < n; ++i) EXPECT_NEAR(bf[i], x(i), 1e-5 * x.cwiseAbs().maxCoeff()) << i;
+  // Not positive definite: reported.
+  float bad[4] = {1.f, 2.f, 2.f, 1.f}, rhs[2] = {1.f, 1.f};
+  EXPECT_EQ(sf_cholesky_solve(bad, rhs, 2), 0);
+}
+
+}  // namespace
