@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <simfilter/cloud.hpp>
 #include <simfilter/octree.hpp>
 
 #include "common/sf_morton.h"
@@ -226,4 +227,233 @@ TEST(OctreeEstimate, RadiusHoldsKPointsOnAverage) {
   }
   const double mean = total / static_cast<double>(p.size());
   EXPECT_NEAR(mean, 30.0, 1.5) << "seed " << seed << " r " << r;
+}
+
+namespace {
+
+// Ball and candidate queries of every point (and of a few positions off the cloud) against
+// brute force, plus the structural invariants.
+void check_cloud(const Points& p, float r, const std::string& what, int threads = 1) {
+  Octree oct;
+  oct.build(p.x.data(), p.y.data(), p.z.data(), p.size(), r, threads);
+  SCOPED_TRACE(what);
+  expect_consistent(oct, p);
+  Points q = every(p, std::max<std::size_t>(1, p.size() / 400));
+  q.add(0.f, 0.f, 0.f);
+  q.add(-1e3f, 2e3f, 0.5f);
+  expect_queries_match(oct, p, q, r, what);
+}
+
+}  // namespace
+
+TEST(OctreeDegenerate, AllPointsIdentical) {
+  Points p;
+  for (int i = 0; i < 500; ++i) p.add(0.3f, -7.f, 2.f);
+  p.add(kNaN, 0.f, 0.f);
+  check_cloud(p, 0.1f, "identical r=0.1");
+  check_cloud(p, 0.f, "identical r=0");
+  Octree oct;
+  oct.build(p.x.data(), p.y.data(), p.z.data(), p.size(), 0.1f);
+  EXPECT_EQ(oct.num_cells(), 1u);
+  EXPECT_EQ(oct.cell_count()[0], 500u);
+  std::vector<std::uint32_t> b;
+  oct.ball(0.3f, -7.f, 2.f, 0.f, b);  // r = 0 still holds the identical points (inclusive)
+  EXPECT_EQ(b.size(), 500u);
+  EXPECT_EQ(simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), 30), 0.f);
+  EXPECT_EQ(simfilter::estimate_spacing(p.x.data(), p.y.data(), p.z.data(), p.size()), 0.f);
+}
+
+TEST(OctreeDegenerate, AllPointsInOneCell) {
+  Points p = uniform_cube(600, 8, 5.f, 5.01f);
+  Octree oct;
+  oct.build(p.x.data(), p.y.data(), p.z.data(), p.size(), 1.f);
+  EXPECT_EQ(oct.grid().level, 0);
+  EXPECT_EQ(oct.num_cells(), 1u);
+  check_cloud(p, 1.f, "one cell r=1 (seed 8)");
+  check_cloud(p, 0.004f, "same cloud r=0.004 (seed 8)");
+}
+
+TEST(OctreeDegenerate, PointsOnALine) {
+  Points diag, axis;
+  for (int i = 0; i < 3000; ++i) {
+    const float t = static_cast<float>(i) * 0.001f - 1.f;
+    diag.add(t, t, t);
+    axis.add(2.f, t, -3.f);
+  }
+  check_cloud(diag, 0.01f, "diagonal line");
+  check_cloud(axis, 0.01f, "axis line");
+  check_cloud(axis, 0.0005f, "axis line, r below spacing");
+}
+
+TEST(OctreeDegenerate, ZeroAndOnePoint) {
+  Octree oct;
+  oct.build(nullptr, nullptr, nullptr, 0, 0.5f);
+  EXPECT_EQ(oct.num_input(), 0u);
+  EXPECT_EQ(oct.num_points(), 0u);
+  EXPECT_EQ(oct.num_cells(), 0u);
+  std::vector<std::uint32_t> b;
+  oct.ball(0.f, 0.f, 0.f, 1.f, b);
+  oct.candidates(0.f, 0.f, 0.f, 1, b);
+  oct.block_cells(0.f, 0.f, 0.f, 1, b);
+  EXPECT_TRUE(b.empty());
+  EXPECT_EQ(oct.find_cell(0), Octree::kNone);
+  EXPECT_EQ(simfilter::estimate_radius(nullptr, nullptr, nullptr, 0), 0.f);
+  EXPECT_EQ(simfilter::estimate_spacing(nullptr, nullptr, nullptr, 0), 0.f);
+
+  Points nan_only;
+  for (int i = 0; i < 4; ++i) nan_only.add(kNaN, 1.f, 1.f);
+  oct.build(nan_only.x.data(), nan_only.y.data(), nan_only.z.data(), nan_only.size(), 0.5f);
+  EXPECT_EQ(oct.num_input(), 4u);
+  EXPECT_EQ(oct.num_points(), 0u);
+  EXPECT_EQ(oct.num_cells(), 0u);
+  EXPECT_EQ(oct.rank(), std::vector<std::uint32_t>(4, Octree::kNone));
+
+  Points one;
+  one.add(3.f, 4.f, 5.f);
+  check_cloud(one, 0.5f, "one point");
+  oct.build(one.x.data(), one.y.data(), one.z.data(), 1, 0.5f);
+  b.clear();
+  oct.ball(3.f, 4.f, 5.f, 0.5f, b);
+  EXPECT_EQ(b, std::vector<std::uint32_t>{0u});
+  EXPECT_EQ(simfilter::estimate_spacing(one.x.data(), one.y.data(), one.z.data(), 1), 0.f);
+}
+
+TEST(OctreeDegenerate, CoordinatesOffsetBy1e6) {
+  // Georeferenced-like coordinates: absolute values near 1e6 with centimetre detail, held as
+  // float32 relative to the box centre exactly as the pipeline holds them.
+  const std::uint32_t seed = 606;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 20.0);
+  std::vector<double> ax, ay, az;
+  for (int i = 0; i < 5000; ++i) {
+    ax.push_back(1e6 + u(rng));
+    ay.push_back(2e6 + u(rng));
+    az.push_back(1e6 + 0.05 * u(rng));
+  }
+  const simfilter::PointCloud c = simfilter::make_cloud(ax, ay, az);
+  Points p;
+  p.x = c.x;
+  p.y = c.y;
+  p.z = c.z;
+  // Relative coordinates keep the centimetres: a 1e6-offset float32 would not.
+  EXPECT_LT(std::abs(c.absolute(0, 0) - ax[0]), 1e-5);
+  check_cloud(p, 0.4f, "offset 1e6, seed " + std::to_string(seed));
+}
+
+TEST(OctreeDegenerate, VeryFlatBox) {
+  const std::uint32_t seed = 17;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-5.f, 5.f), t(0.f, 1e-6f);
+  Points p;
+  for (int i = 0; i < 5000; ++i) {
+    const float a = u(rng), b = u(rng), c = t(rng);
+    p.add(a, b, c);
+  }
+  check_cloud(p, 0.25f, "flat box, seed 17");
+  check_cloud(p, 0.25f, "flat box, 2 threads, seed 17", 2);
+}
+
+TEST(OctreeTies, PointsAtExactlyRAreInside) {
+  // A lattice of spacing 1/8 in [0, 2]^3: every coordinate and every squared distance is exact
+  // in float, so d2 == r^2 exactly for lattice offsets with i^2 + j^2 + k^2 == 25 (r = 5/8),
+  // and many of those sit exactly on cell faces. Counted independently in integers.
+  Points p;
+  const int m = 17;
+  for (int k = 0; k < m; ++k)
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < m; ++i) p.add(i * 0.125f, j * 0.125f, k * 0.125f);
+  const float r = 0.625f;
+  ASSERT_EQ(sf_dist2(0.f, 0.f, 0.f, 0.375f, 0.5f, 0.f), r * r);
+  ASSERT_EQ(sf_dist2(0.f, 0.f, 0.f, 0.625f, 0.f, 0.f), r * r);
+  Octree oct;
+  oct.build(p.x.data(), p.y.data(), p.z.data(), p.size(), r);
+  std::vector<std::uint32_t> b;
+  std::size_t ties = 0;
+  for (int k = 0; k < m; k += 3)
+    for (int j = 0; j < m; j += 2)
+      for (int i = 0; i < m; ++i) {
+        std::size_t want = 0, want_ties = 0;
+        for (int c = 0; c < m; ++c)
+          for (int bb = 0; bb < m; ++bb)
+            for (int a = 0; a < m; ++a) {
+              const int d = (a - i) * (a - i) + (bb - j) * (bb - j) + (c - k) * (c - k);
+              want += d <= 25 ? 1 : 0;
+              want_ties += d == 25 ? 1 : 0;
+            }
+        b.clear();
+        oct.ball(i * 0.125f, j * 0.125f, k * 0.125f, r, b);
+        ASSERT_EQ(b.size(), want) << "lattice point " << i << " " << j << " " << k;
+        ties += want_ties;
+      }
+  EXPECT_GT(ties, 1000u);  // the check above did exercise the ties
+  expect_queries_match(oct, p, every(p, 37), r, "lattice");
+
+  // Just outside r: one float step further is excluded, exactly r is included.
+  Points two;
+  two.add(1.f, 1.f, 1.f);
+  two.add(1.f + r, 1.f, 1.f);
+  two.add(1.f, 1.f, std::nextafter(1.f + r, 10.f));
+  two.add(1.f, 1.f - 0.375f, 1.f - 0.5f);
+  oct.build(two.x.data(), two.y.data(), two.z.data(), two.size(), r);
+  b.clear();
+  oct.ball(1.f, 1.f, 1.f, r, b);
+  std::vector<std::uint32_t> in;
+  for (auto s : b) in.push_back(oct.order()[s]);
+  std::sort(in.begin(), in.end());
+  EXPECT_EQ(in, (std::vector<std::uint32_t>{0u, 1u, 3u}));
+}
+
+TEST(OctreeBuild, RebuildReusesTheObjectAndMatchesAFreshBuild) {
+  Points big = uniform_cube(200000, 1), small = uniform_cube(3000, 2);
+  Octree reused;
+  reused.build(big.x.data(), big.y.data(), big.z.data(), big.size(), 0.05f, 2);
+  reused.build(small.x.data(), small.y.data(), small.z.data(), small.size(), 0.2f, 2);
+  Octree fresh;
+  fresh.build(small.x.data(), small.y.data(), small.z.data(), small.size(), 0.2f, 1);
+  EXPECT_EQ(reused.order(), fresh.order());
+  EXPECT_EQ(reused.rank(), fresh.rank());
+  EXPECT_EQ(reused.point_keys(), fresh.point_keys());
+  EXPECT_EQ(reused.cell_keys(), fresh.cell_keys());
+  EXPECT_EQ(reused.cell_start(), fresh.cell_start());
+  EXPECT_EQ(reused.cell_count(), fresh.cell_count());
+  EXPECT_EQ(reused.point_cell(), fresh.point_cell());
+  expect_consistent(reused, small);
+}
+
+TEST(OctreeEstimate, RadiusIsTheSmallestReachingKOnTheSample) {
+  // With fewer points than the sample size every point is sampled, so the definition can be
+  // checked by brute force: mean count >= k at r, < k one float below.
+  const std::uint32_t seed = 55;
+  Points p = uniform_cube(1800, seed);
+  for (int k : {2, 10, 30}) {
+    const float r = simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), k);
+    auto total = [&](float rr) {
+      std::size_t t = 0;
+      for (std::size_t i = 0; i < p.size(); ++i)
+        for (std::size_t j = 0; j < p.size(); ++j)
+          t += sf_dist2(p.x[i], p.y[i], p.z[i], p.x[j], p.y[j], p.z[j]) <= rr * rr ? 1 : 0;
+      return t;
+    };
+    const std::size_t target = static_cast<std::size_t>(k) * p.size();
+    EXPECT_GE(total(r), target) << "k " << k << " seed " << seed;
+    EXPECT_LT(total(std::nextafter(r, 0.f)), target) << "k " << k << " seed " << seed;
+  }
+  EXPECT_EQ(simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), 1), 0.f);
+}
+
+TEST(OctreeEstimate, SpacingIsTheMeanNearestNeighbourDistance) {
+  const std::uint32_t seed = 66;
+  Points p = uniform_cube(1500, seed);
+  p.add(p.x[0], p.y[0], p.z[0]);  // a duplicate: nearest distance 0 for both copies
+  p.add(40.f, 40.f, 40.f);        // an outlier far from everything
+  double sum = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    float best = FLT_MAX;
+    for (std::size_t j = 0; j < p.size(); ++j)
+      if (j != i) best = std::min(best, sf_dist2(p.x[i], p.y[i], p.z[i], p.x[j], p.y[j], p.z[j]));
+    sum += std::sqrt(static_cast<double>(best));
+  }
+  const double want = sum / static_cast<double>(p.size());
+  const float got = simfilter::estimate_spacing(p.x.data(), p.y.data(), p.z.data(), p.size());
+  EXPECT_NEAR(got, want, 1e-6 * want) << "seed " << seed;
 }
