@@ -48,6 +48,11 @@ struct DenoiseParams {
   DescriptorValue descriptor_value = DescriptorValue::HeightOfV;
   Interpolation interpolation = Interpolation::NormalizedGaussian;
   double rbf_width = 1.0;     ///< interpolation kernel width, in grid spacings (2r / grid)
+  int rbf_samples = 32;       ///< RbfSolve: nearest samples in the system (4..64)
+  double rbf_ridge = 1e-3;    ///< RbfSolve: ridge added to the unit kernel diagonal (unitless)
+  double frame_gap = 1e-6;    ///< frame degenerate if the normal-covariance eigen-gap is below
+                              ///< this (unitless: normals are unit vectors)
+  bool mcm_inverse_density = false;  ///< MCM weights 1 / (neighbour's ball count), as CGAL
   NormalOrientation orientation = NormalOrientation::Auto;
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
   int passes = 1;             ///< whole-filter passes (>1: sigma re-estimated each pass)
@@ -59,11 +64,12 @@ struct DenoiseParams {
 
 /// Parameters of the bilateral baseline (ALGORITHM.md section 7).
 struct BilateralParams {
-  double radius = 0.0;      ///< 0 = estimate from neighbors
-  int neighbors = 30;
+  double radius = 0.0;      ///< ball radius, length units; 0 = estimate from neighbors
+  int neighbors = 30;       ///< mean ball count for the automatic radius
   double sigma_d = 0.0;     ///< spatial width, length units; 0 = radius / 2
-  double sigma_n = 0.0;     ///< normal-offset width, length units; 0 = from the noise estimate
-  int iterations = 1;
+  double sigma_n = 0.0;     ///< normal-offset width, length units; 0 = sigma_n_scale * noise
+  double sigma_n_scale = 1.0;  ///< automatic sigma_n = scale * 1.4826 median plane distance
+  int iterations = 1;       ///< bilateral steps (octree rebuilt between steps)
   NormalOrientation orientation = NormalOrientation::Auto;
   Backend backend = Backend::Auto;
   std::string device;
@@ -81,6 +87,7 @@ struct StageTime {
 struct DenoiseReport {
   std::string backend;      ///< "reference" or "opencl"
   std::string device;       ///< OpenCL device name, empty for the reference
+  std::string notice;       ///< one line on how the backend was chosen (Auto fell back), or empty
   double radius = 0.0;      ///< ball radius used, length units
   double sigma = 0.0;       ///< similarity width used (last pass), length units
   int octree_level = 0;

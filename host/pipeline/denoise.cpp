@@ -1,0 +1,587 @@
+// denoise.cpp: orchestration of the filter and its baselines above the stage backend interface,
+// shared by the reference and OpenCL backends so both run the identical flow.
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <simfilter/denoise.hpp>
+#include <simfilter/error.hpp>
+#include <sstream>
+
+#include "common/sf_morton.h"
+#include "pipeline/stages.hpp"
+
+#if defined(SIMFILTER_HAVE_OPENCL) && __has_include("opencl/opencl_backend.hpp")
+#include "opencl/opencl_backend.hpp"
+#define SIMFILTER_PIPELINE_OPENCL 1
+#endif
+
+namespace simfilter {
+namespace pipeline {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Stage timings (summed over passes and iterations), progress and cancellation.
+class Run {
+ public:
+  Run(const ProgressFn& progress, DenoiseReport& report) : progress_(progress), report_(report) {}
+
+  // Report progress of the whole run; throws Cancelled when the callback says so.
+  void tick(const std::string& stage, double fraction) const {
+    if (progress_ && !progress_(stage, std::clamp(fraction, 0.0, 1.0))) throw Cancelled();
+  }
+
+  template <class F>
+  void timed(const std::string& stage, StageBackend* backend, F&& f) {
+    const auto t0 = Clock::now();
+    f();
+    const double sec = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double dev = backend ? backend->take_device_seconds() : 0.0;
+    for (auto& s : report_.stages)
+      if (s.name == stage) {
+        s.seconds += sec;
+        s.device_seconds += dev;
+        return;
+      }
+    report_.stages.push_back({stage, sec, dev});
+  }
+
+ private:
+  const ProgressFn& progress_;
+  DenoiseReport& report_;
+};
+
+std::unique_ptr<StageBackend> choose_backend(Backend which, const std::string& device,
+                                             DenoiseReport& report) {
+#ifdef SIMFILTER_PIPELINE_OPENCL
+  if (which == Backend::OpenCL) return make_opencl_backend(device);
+  if (which == Backend::Auto) {
+    if (opencl_available()) return make_opencl_backend(device);
+    report.notice = "no OpenCL device available: using the reference backend";
+  }
+#else
+  (void)device;
+  if (which == Backend::OpenCL)
+    throw ComputeError("this build of simfilter has no OpenCL backend (use --backend reference)");
+  if (which == Backend::Auto)
+    report.notice = "OpenCL backend not built: using the reference backend";
+#endif
+  return make_reference_backend();
+}
+
+// The valid points of a cloud: positions (relative to the origin) and their cloud indices.
+struct ValidPoints {
+  std::vector<float> x, y, z;
+  std::vector<std::uint32_t> index;
+};
+
+ValidPoints gather_valid(const PointCloud& cloud) {
+  if (cloud.size() > std::numeric_limits<std::uint32_t>::max() - 1)
+    throw UsageError("clouds of more than 2^32 - 2 points are not supported");
+  ValidPoints v;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (!cloud.valid(i)) continue;
+    v.x.push_back(cloud.x[i]);
+    v.y.push_back(cloud.y[i]);
+    v.z.push_back(cloud.z[i]);
+    v.index.push_back(static_cast<std::uint32_t>(i));
+  }
+  return v;
+}
+
+float choose_radius(const ValidPoints& v, double radius, int neighbors) {
+  if (radius > 0.0) return static_cast<float>(radius);
+  const float r = estimate_radius(v.x.data(), v.y.data(), v.z.data(), v.x.size(), neighbors);
+  if (!(r > 0.f) || !std::isfinite(r))
+    throw ComputeError("cannot estimate the radius: the points are (nearly) all identical");
+  return r;
+}
+
+double median(std::vector<float>& values) {
+  if (values.empty()) return 0.0;
+  const std::size_t mid = (values.size() - 1) / 2;
+  std::nth_element(values.begin(), values.begin() + mid, values.end());
+  double m = values[mid];
+  if (values.size() % 2 == 0) {
+    const float hi = *std::min_element(values.begin() + mid + 1, values.end());
+    m = 0.5 * (m + hi);
+  }
+  return m;
+}
+
+// Build the octree over (x, y, z) = the given buffers and permute every buffer into its sorted
+// order, so that buffer index == sorted slot.
+void build_sorted(Octree& tree, Buffers& b, std::vector<float>& x, std::vector<float>& y,
+                  std::vector<float>& z, float radius, int threads) {
+  tree.build(x.data(), y.data(), z.data(), x.size(), radius, threads);
+  if (tree.num_points() != x.size()) throw ComputeError("non-finite position inside the filter");
+  b.permute(tree.order());
+}
+
+void validate(const DenoiseParams& p) {
+  auto bad = [](const std::string& what) { throw UsageError(what); };
+  if (!(p.radius >= 0.0) || !std::isfinite(p.radius)) bad("radius must be >= 0 (0 = automatic)");
+  if (p.radius == 0.0 && p.neighbors < 4) bad("neighbors must be >= 4");
+  if (p.mcm_iterations < 0 || p.mcm_iterations > 1000) bad("mcm-iterations must be in [0, 1000]");
+  if (p.grid < 2 || p.grid > kMaxGrid) bad("grid must be in [2, " + std::to_string(kMaxGrid) + "]");
+  if (!(p.sigma >= 0.0) || !std::isfinite(p.sigma)) bad("sigma must be >= 0 (0 = automatic)");
+  if (!(p.sigma_scale > 0.0) || !std::isfinite(p.sigma_scale)) bad("sigma-scale must be > 0");
+  if (p.search < 0 || p.search > 8) bad("search must be in [0, 8]");
+  if (!(p.rbf_width > 0.0) || !std::isfinite(p.rbf_width)) bad("rbf-width must be > 0");
+  if (p.rbf_samples < 4 || p.rbf_samples > kMaxRbfSamples)
+    bad("rbf-samples must be in [4, " + std::to_string(kMaxRbfSamples) + "]");
+  if (!(p.rbf_ridge > 0.0) || !std::isfinite(p.rbf_ridge)) bad("rbf-ridge must be > 0");
+  if (!(p.frame_gap >= 0.0) || !std::isfinite(p.frame_gap)) bad("frame-gap must be >= 0");
+  if (p.passes < 1 || p.passes > 100) bad("passes must be in [1, 100]");
+  for (double c : p.viewpoint)
+    if (!std::isfinite(c)) bad("viewpoint must be finite");
+}
+
+// Input normals (nx, ny, nz attributes) of the valid points, or empty.
+bool input_normals(const PointCloud& cloud, const ValidPoints& v, std::vector<float>& nx,
+                   std::vector<float>& ny, std::vector<float>& nz) {
+  const Attribute* a[3] = {cloud.find("nx"), cloud.find("ny"), cloud.find("nz")};
+  if (!a[0] || !a[1] || !a[2]) return false;
+  nx.resize(v.index.size());
+  ny.resize(v.index.size());
+  nz.resize(v.index.size());
+  for (std::size_t k = 0; k < v.index.size(); ++k) {
+    nx[k] = static_cast<float>(a[0]->get(v.index[k]));
+    ny[k] = static_cast<float>(a[1]->get(v.index[k]));
+    nz[k] = static_cast<float>(a[2]->get(v.index[k]));
+  }
+  return true;
+}
+
+// Orientation convention of the normals: resolves Auto, fills orient_point.
+void resolve_orientation(const PointCloud& cloud, const ValidPoints& v, NormalOrientation o,
+                         const std::array<double, 3>& viewpoint, bool have_normals,
+                         StageParams& sp) {
+  if (o == NormalOrientation::Auto)
+    o = have_normals ? NormalOrientation::InputNormals : NormalOrientation::AwayFromCentroid;
+  if (o == NormalOrientation::InputNormals && !have_normals)
+    throw UsageError("normal orientation 'input' needs nx, ny, nz properties in the input");
+  sp.orientation = o;
+  if (o == NormalOrientation::AwayFromCentroid) {
+    double c[3] = {0.0, 0.0, 0.0};  // centroid in double, in input order: deterministic
+    for (std::size_t k = 0; k < v.x.size(); ++k) {
+      c[0] += v.x[k];
+      c[1] += v.y[k];
+      c[2] += v.z[k];
+    }
+    const double inv = v.x.empty() ? 0.0 : 1.0 / static_cast<double>(v.x.size());
+    for (int a = 0; a < 3; ++a) sp.orient_point[a] = static_cast<float>(c[a] * inv);
+  } else if (o == NormalOrientation::TowardsViewpoint) {
+    for (int a = 0; a < 3; ++a)
+      sp.orient_point[a] = static_cast<float>(viewpoint[a] - cloud.origin[a]);
+  }
+}
+
+StageParams stage_params(const DenoiseParams& p, float radius) {
+  StageParams sp;
+  sp.radius = radius;
+  sp.grid = p.grid;
+  sp.search = p.search;
+  sp.descriptor_value = p.descriptor_value;
+  sp.interpolation = p.interpolation;
+  sp.rbf_width = static_cast<float>(p.rbf_width);
+  sp.rbf_samples = p.rbf_samples;
+  sp.rbf_ridge = static_cast<float>(p.rbf_ridge);
+  sp.frame_gap = static_cast<float>(p.frame_gap);
+  sp.mcm_inverse_density = p.mcm_inverse_density;
+  return sp;
+}
+
+// Load one pass's input positions (valid points, in the order of `v`) into fresh buffers.
+void load_positions(Buffers& b, const std::vector<float>& x, const std::vector<float>& y,
+                    const std::vector<float>& z, const std::vector<float>& inx,
+                    const std::vector<float>& iny, const std::vector<float>& inz) {
+  b = Buffers();
+  b.n = x.size();
+  b.px = x;
+  b.py = y;
+  b.pz = z;
+  b.sx = x;
+  b.sy = y;
+  b.sz = z;
+  b.inx = inx;
+  b.iny = iny;
+  b.inz = inz;
+  b.flags.assign(b.n, 0);
+  b.input_index.resize(b.n);
+  std::iota(b.input_index.begin(), b.input_index.end(), 0u);
+}
+
+// MCM: T projection steps, the octree rebuilt from the moved points before each; leaves the
+// smooth positions in b.s* and every buffer in the sorted order of the last tree built.
+void run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StageParams& sp,
+             int iterations, int threads, double f0, double f1) {
+  for (int it = 0; it < iterations; ++it) {
+    run.tick("mcm", f0 + (f1 - f0) * it / iterations);
+    run.timed("octree", nullptr,
+              [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.radius, threads); });
+    run.timed("mcm", &be, [&] { be.mcm_step(tree, sp, b); });
+  }
+}
+
+// The filter up to the descriptors (and sigma) for one pass: MCM, the smooth cloud's octree,
+// V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
+void run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams& sp,
+                  const DenoiseParams& p, double f0, double f1) {
+  const double span = f1 - f0;
+  run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span);
+  run.tick("octree", f0 + 0.4 * span);
+  run.timed("octree", nullptr, [&] {
+    build_sorted(tree, b, b.sx, b.sy, b.sz, sp.radius, p.threads);
+    const std::size_t n = b.n;
+    for (auto* v : {&b.vx, &b.vy, &b.vz, &b.nx, &b.ny, &b.nz, &b.t1x, &b.t1y, &b.t1z, &b.ox, &b.oy,
+                    &b.oz, &b.wsum})
+      v->assign(n, 0.f);
+    b.ncand.assign(n, 0);
+    b.grid = p.grid;
+    b.desc.assign(n * static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid), 0.f);
+    for (std::size_t k = 0; k < n; ++k) {  // V = p - p_S
+      b.vx[k] = b.px[k] - b.sx[k];
+      b.vy[k] = b.py[k] - b.sy[k];
+      b.vz[k] = b.pz[k] - b.sz[k];
+    }
+  });
+  run.tick("normals", f0 + 0.5 * span);
+  run.timed("normals", &be, [&] { be.normals(tree, sp, b); });
+  run.tick("frames", f0 + 0.6 * span);
+  run.timed("frames", &be, [&] { be.frames(tree, sp, b); });
+  run.tick("descriptors", f0 + 0.7 * span);
+  run.timed("descriptors", &be, [&] { be.descriptors(tree, sp, b); });
+  run.timed("sigma", nullptr, [&] {
+    if (p.sigma > 0.0) {
+      sp.sigma = static_cast<float>(p.sigma);
+      return;
+    }
+    // Robust noise estimate: 1.4826 x median |<V, n>| over points with a frame.
+    std::vector<float> h;
+    h.reserve(b.n);
+    for (std::size_t k = 0; k < b.n; ++k)
+      if (!(b.flags[k] & SF_FLAG_ISOLATED))
+        h.push_back(std::fabs(b.vx[k] * b.nx[k] + b.vy[k] * b.ny[k] + b.vz[k] * b.nz[k]));
+    const double s = p.sigma_scale * 1.4826 * median(h);
+    // A noise-free cloud gives 0: keep the weights defined (identical descriptors weigh 1).
+    sp.sigma = static_cast<float>(std::max(s, 1e-6 * static_cast<double>(sp.radius)));
+  });
+}
+
+void add_float_attribute(PointCloud& cloud, const std::string& name, const std::vector<float>& v) {
+  Attribute a;
+  a.name = name;
+  a.type = ScalarType::Float32;
+  a.bytes.resize(v.size() * sizeof(float));
+  std::memcpy(a.bytes.data(), v.data(), a.bytes.size());
+  if (Attribute* old = cloud.find(name))
+    *old = std::move(a);
+  else
+    cloud.attributes.push_back(std::move(a));
+}
+
+void add_uint_attribute(PointCloud& cloud, const std::string& name,
+                        const std::vector<std::uint32_t>& v) {
+  Attribute a;
+  a.name = name;
+  a.type = ScalarType::UInt32;
+  a.bytes.resize(v.size() * sizeof(std::uint32_t));
+  std::memcpy(a.bytes.data(), v.data(), a.bytes.size());
+  if (Attribute* old = cloud.find(name))
+    *old = std::move(a);
+  else
+    cloud.attributes.push_back(std::move(a));
+}
+
+// Per-point fields of the last pass as extra attributes (0 for invalid points).
+void write_dump(PointCloud& cloud, const Buffers& b, const ValidPoints& v, const DumpFields& dump) {
+  const std::size_t n = cloud.size();
+  auto field = [&](const std::vector<float>& src, double offset) {
+    std::vector<float> out(n, 0.f);
+    for (std::size_t k = 0; k < b.n; ++k)
+      out[v.index[b.input_index[k]]] = static_cast<float>(offset + static_cast<double>(src[k]));
+    return out;
+  };
+  if (dump.smooth) {
+    add_float_attribute(cloud, "smooth_x", field(b.sx, cloud.origin[0]));
+    add_float_attribute(cloud, "smooth_y", field(b.sy, cloud.origin[1]));
+    add_float_attribute(cloud, "smooth_z", field(b.sz, cloud.origin[2]));
+  }
+  if (dump.height) {
+    add_float_attribute(cloud, "v_x", field(b.vx, 0.0));
+    add_float_attribute(cloud, "v_y", field(b.vy, 0.0));
+    add_float_attribute(cloud, "v_z", field(b.vz, 0.0));
+  }
+  if (dump.normal) {
+    add_float_attribute(cloud, "n_x", field(b.nx, 0.0));
+    add_float_attribute(cloud, "n_y", field(b.ny, 0.0));
+    add_float_attribute(cloud, "n_z", field(b.nz, 0.0));
+  }
+  if (dump.tangent) {
+    add_float_attribute(cloud, "t1_x", field(b.t1x, 0.0));
+    add_float_attribute(cloud, "t1_y", field(b.t1y, 0.0));
+    add_float_attribute(cloud, "t1_z", field(b.t1z, 0.0));
+  }
+  if (dump.descriptor) {
+    const std::size_t gg = static_cast<std::size_t>(b.grid) * static_cast<std::size_t>(b.grid);
+    for (std::size_t c = 0; c < gg; ++c) {
+      std::vector<float> out(n, 0.f);
+      for (std::size_t k = 0; k < b.n; ++k) out[v.index[b.input_index[k]]] = b.desc[k * gg + c];
+      add_float_attribute(cloud, "desc_" + std::to_string(c), out);
+    }
+  }
+  if (dump.weight_sum) add_float_attribute(cloud, "weight_sum", field(b.wsum, 0.0));
+  if (dump.candidates) {
+    std::vector<std::uint32_t> out(n, 0);
+    for (std::size_t k = 0; k < b.n; ++k) out[v.index[b.input_index[k]]] = b.ncand[k];
+    add_uint_attribute(cloud, "candidate_count", out);
+  }
+}
+
+std::size_t count_flags(const std::vector<std::uint8_t>& flags, unsigned mask) {
+  std::size_t c = 0;
+  for (std::uint8_t f : flags) c += (f & mask) ? 1 : 0;
+  return c;
+}
+
+// Common start of every entry point: report header, backend, valid points, radius.
+struct Setup {
+  DenoiseReport report;
+  std::unique_ptr<StageBackend> backend;
+  ValidPoints valid;
+  float radius = 0.f;
+  Clock::time_point start = Clock::now();
+};
+
+void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& device,
+           double radius, int neighbors, const ProgressFn& progress) {
+  s.backend = choose_backend(which, device, s.report);
+  s.report.backend = s.backend->name();
+  s.report.device = s.backend->device();
+  s.report.points = cloud.size();
+  Run run(progress, s.report);
+  run.tick("radius", 0.0);
+  run.timed("radius", nullptr, [&] {
+    s.valid = gather_valid(cloud);
+    s.report.invalid = cloud.size() - s.valid.index.size();
+    if (s.valid.index.size() >= SF_MIN_BALL) s.radius = choose_radius(s.valid, radius, neighbors);
+  });
+  s.report.radius = s.radius;
+}
+
+void finish(Setup& s, const ProgressFn& progress) {
+  if (progress && !progress("done", 1.0)) throw Cancelled();
+  s.report.total_seconds = std::chrono::duration<double>(Clock::now() - s.start).count();
+}
+
+}  // namespace
+}  // namespace pipeline
+
+using namespace pipeline;
+
+DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const DumpFields& dump) {
+  validate(params);
+  Setup s;
+  setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
+  if (s.valid.index.size() < SF_MIN_BALL) {  // nothing can be fitted: every valid point stays
+    s.report.isolated = s.valid.index.size();
+    finish(s, params.progress);
+    return s.report;
+  }
+  Run run(params.progress, s.report);
+  std::vector<float> inx, iny, inz;
+  const bool have_normals = input_normals(cloud, s.valid, inx, iny, inz);
+  StageParams sp = stage_params(params, s.radius);
+  resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
+  if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
+
+  std::vector<float> x = s.valid.x, y = s.valid.y, z = s.valid.z;
+  std::vector<std::uint8_t> ever(s.valid.index.size(), 0);  // flags over all passes, valid order
+  Octree tree;
+  Buffers b;
+  for (int pass = 0; pass < params.passes; ++pass) {
+    const double f0 = 0.05 + 0.95 * pass / params.passes;
+    const double f1 = 0.05 + 0.95 * (pass + 1) / params.passes;
+    load_positions(b, x, y, z, inx, iny, inz);
+    run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0));
+    run.tick("similarity", f0 + 0.85 * (f1 - f0));
+    run.timed("similarity", s.backend.get(), [&] { s.backend->similarity(tree, sp, b); });
+    for (std::size_t k = 0; k < b.n; ++k) {
+      const std::uint32_t i = b.input_index[k];
+      x[i] = b.ox[k];
+      y[i] = b.oy[k];
+      z[i] = b.oz[k];
+      ever[i] |= b.flags[k];
+    }
+  }
+  s.report.sigma = sp.sigma;
+  s.report.octree_level = tree.grid().level;
+  s.report.isolated = count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
+  s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
+  finish(s, params.progress);  // last chance to cancel: the cloud is still unchanged
+  for (std::size_t k = 0; k < s.valid.index.size(); ++k) {
+    const std::uint32_t i = s.valid.index[k];
+    cloud.x[i] = x[k];
+    cloud.y[i] = y[k];
+    cloud.z[i] = z[k];
+  }
+  write_dump(cloud, b, s.valid, dump);
+  return s.report;
+}
+
+DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
+  validate(params);
+  Setup s;
+  setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
+  if (s.valid.index.size() < SF_MIN_BALL) {
+    s.report.isolated = s.valid.index.size();
+    finish(s, params.progress);
+    return s.report;
+  }
+  Run run(params.progress, s.report);
+  const StageParams sp = stage_params(params, s.radius);
+  Octree tree;
+  Buffers b;
+  load_positions(b, s.valid.x, s.valid.y, s.valid.z, {}, {}, {});
+  run_mcm(run, *s.backend, tree, b, sp, params.mcm_iterations, params.threads, 0.05, 1.0);
+  s.report.octree_level = tree.grid().level;
+  s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED_MCM);
+  finish(s, params.progress);
+  for (std::size_t k = 0; k < b.n; ++k) {
+    const std::uint32_t i = s.valid.index[b.input_index[k]];
+    cloud.x[i] = b.sx[k];
+    cloud.y[i] = b.sy[k];
+    cloud.z[i] = b.sz[k];
+  }
+  return s.report;
+}
+
+DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
+  if (!(params.radius >= 0.0) || !std::isfinite(params.radius))
+    throw UsageError("radius must be >= 0 (0 = automatic)");
+  if (params.radius == 0.0 && params.neighbors < 4) throw UsageError("neighbors must be >= 4");
+  if (!(params.sigma_d >= 0.0) || !(params.sigma_n >= 0.0) || !std::isfinite(params.sigma_d) ||
+      !std::isfinite(params.sigma_n))
+    throw UsageError("sigma-d and sigma-n must be >= 0 (0 = automatic)");
+  if (!(params.sigma_n_scale > 0.0) || !std::isfinite(params.sigma_n_scale))
+    throw UsageError("sigma-n-scale must be > 0");
+  if (params.iterations < 1 || params.iterations > 1000)
+    throw UsageError("iterations must be in [1, 1000]");
+  Setup s;
+  setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
+  if (s.valid.index.size() < SF_MIN_BALL) {
+    s.report.isolated = s.valid.index.size();
+    finish(s, params.progress);
+    return s.report;
+  }
+  Run run(params.progress, s.report);
+  StageParams sp;
+  sp.radius = s.radius;
+  sp.sigma_d = params.sigma_d > 0.0 ? static_cast<float>(params.sigma_d) : 0.5f * s.radius;
+  Octree tree;
+  Buffers b;
+  load_positions(b, s.valid.x, s.valid.y, s.valid.z, {}, {}, {});
+  std::vector<std::uint8_t> ever(b.n, 0);
+  for (int it = 0; it < params.iterations; ++it) {
+    run.tick("bilateral", 0.05 + 0.95 * it / params.iterations);
+    run.timed("octree", nullptr,
+              [&] { build_sorted(tree, b, b.px, b.py, b.pz, sp.radius, params.threads); });
+    if (it == 0) {
+      if (params.sigma_n > 0.0) {
+        sp.sigma_n = static_cast<float>(params.sigma_n);
+      } else {
+        // Noise estimate: 1.4826 x median distance of a point to its ball's regression plane
+        // (the displacement of one MCM step).
+        run.timed("sigma", &*s.backend, [&] {
+          s.backend->mcm_step(tree, sp, b);
+          std::vector<float> d;
+          d.reserve(b.n);
+          for (std::size_t k = 0; k < b.n; ++k)
+            if (!(b.flags[k] & SF_FLAG_ISOLATED_MCM))
+              d.push_back(
+                  std::sqrt(sf_dist2(b.sx[k], b.sy[k], b.sz[k], b.px[k], b.py[k], b.pz[k])));
+          const double est = params.sigma_n_scale * 1.4826 * median(d);
+          sp.sigma_n = static_cast<float>(std::max(est, 1e-6 * static_cast<double>(sp.radius)));
+          b.flags.assign(b.n, 0);
+        });
+      }
+      s.report.sigma = sp.sigma_n;
+      b.ox.assign(b.n, 0.f);
+      b.oy.assign(b.n, 0.f);
+      b.oz.assign(b.n, 0.f);
+    }
+    run.timed("bilateral", s.backend.get(), [&] { s.backend->bilateral_step(tree, sp, b); });
+    b.px.swap(b.ox);
+    b.py.swap(b.oy);
+    b.pz.swap(b.oz);
+  }
+  for (std::size_t k = 0; k < b.n; ++k) ever[b.input_index[k]] |= b.flags[k];
+  s.report.octree_level = tree.grid().level;
+  s.report.isolated = count_flags(ever, SF_FLAG_BILATERAL);
+  finish(s, params.progress);
+  for (std::size_t k = 0; k < b.n; ++k) {
+    const std::uint32_t i = s.valid.index[b.input_index[k]];
+    cloud.x[i] = b.px[k];
+    cloud.y[i] = b.py[k];
+    cloud.z[i] = b.pz[k];
+  }
+  return s.report;
+}
+
+std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
+                                 const DenoiseParams& params, DenoiseReport* report) {
+  validate(params);
+  if (index >= cloud.size())
+    throw UsageError("point " + std::to_string(index) + " is out of range (the cloud has " +
+                     std::to_string(cloud.size()) + " points)");
+  if (!cloud.valid(index))
+    throw UsageError("point " + std::to_string(index) + " has a non-finite coordinate");
+  Setup s;
+  setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
+  std::vector<float> out(cloud.size(), 0.f);
+  if (s.valid.index.size() < SF_MIN_BALL)
+    throw UsageError("the cloud has fewer than 4 valid points: no descriptors");
+  Run run(params.progress, s.report);
+  std::vector<float> inx, iny, inz;
+  const bool have_normals = input_normals(cloud, s.valid, inx, iny, inz);
+  StageParams sp = stage_params(params, s.radius);
+  resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
+  if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
+  Octree tree;
+  Buffers b;
+  load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
+  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95);
+  // Same distance and weight as the similarity stage: d2 = |P(p) - P(q)|^2 / G^2.
+  const std::size_t gg = static_cast<std::size_t>(b.grid) * static_cast<std::size_t>(b.grid);
+  std::size_t kp = b.n;
+  for (std::size_t k = 0; k < b.n; ++k)
+    if (s.valid.index[b.input_index[k]] == index) kp = k;
+  if (b.flags[kp] & SF_FLAG_ISOLATED)
+    throw UsageError("point " + std::to_string(index) +
+                     " has fewer than 4 points in its ball: no descriptor");
+  const float inv_gg = 1.0f / static_cast<float>(gg);
+  const float inv_s2 = 1.0f / (sp.sigma * sp.sigma);
+  for (std::size_t q = 0; q < b.n; ++q) {
+    if (b.flags[q] & SF_FLAG_ISOLATED) continue;
+    float d2 = 0.f;
+    for (std::size_t i = 0; i < gg; ++i) {
+      const float t = b.desc[kp * gg + i] - b.desc[q * gg + i];
+      d2 = d2 + t * t;
+    }
+    out[s.valid.index[b.input_index[q]]] = SF_EXP(-((d2 * inv_gg) * inv_s2));
+  }
+  s.report.sigma = sp.sigma;
+  s.report.octree_level = tree.grid().level;
+  s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
+  s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
+  finish(s, params.progress);
+  if (report) *report = s.report;
+  return out;
+}
+
+}  // namespace simfilter
