@@ -1,12 +1,38 @@
 // main.cpp: the simfilter command line; each subcommand lives in its own cmd_*.cpp.
+#include <CLI/CLI.hpp>
 #include <cstdio>
 
-#include <CLI/CLI.hpp>
+#include "cli/commands.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"simfilter: similarity-based point-cloud denoising"};
+  using namespace simfilter::cli;
+  CliContext ctx;
+  CLI::App app{"simfilter: similarity-based point-cloud denoising (Digne 2012)"};
   app.set_version_flag("--version", SIMFILTER_VERSION);
+  app.add_flag("-q,--quiet", ctx.quiet, "No progress or informational messages on stderr");
+  app.add_flag("--json", ctx.json, "Print a machine-readable JSON summary on stdout");
+  app.footer(exit_code_help());
   app.require_subcommand(1);
-  CLI11_PARSE(app, argc, argv);
-  return 0;
+  app.fallthrough();  // global flags may also follow the subcommand
+
+  // One line per subcommand (see commands.hpp).
+  register_info(app, ctx);
+  register_convert(app, ctx);
+  register_denoise(app, ctx);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitUsage;
+  } catch (...) {
+    return report_exception(ctx, std::current_exception());
+  }
+  return ctx.exit_code;
 }

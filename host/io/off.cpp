@@ -1,0 +1,199 @@
+// off.cpp: OFF meshes: vertices read as the cloud, faces kept and written back.
+#include <algorithm>
+
+#include "io/formats.hpp"
+
+namespace simfilter::io {
+
+namespace {
+/// Next line that is not blank or a comment, with any '#' comment cut off.
+bool content_line(LineCursor& lc, std::string_view& line) {
+  while (lc.next(line)) {
+    const std::size_t h = line.find('#');
+    if (h != std::string_view::npos) line = line.substr(0, h);
+    Tokenizer t(line);
+    std::string_view tok;
+    if (t.next(tok)) return true;
+  }
+  return false;
+}
+}  // namespace
+
+PointCloud read_off(const FileBuffer& f) {
+  const char* b = f.chars();
+  LineCursor lc(b, b + f.size());
+  std::string_view line;
+  if (!content_line(lc, line)) fail(f.path, at_byte(0) + ": empty file, expected 'OFF'");
+  auto toks = split_ws(line);
+  auto ex = std::make_shared<OffExtras>();
+  const std::string kw(toks[0]);
+  if (kw != "OFF" && kw != "COFF" && kw != "NOFF" && kw != "NCOFF" && kw != "CNOFF")
+    fail(f.path, at_line(lc.line()) + ": not an OFF file (expected 'OFF', found '" +
+                     kw.substr(0, 20) + "')");
+  ex->keyword = kw;
+  std::vector<std::string_view> counts(toks.begin() + 1, toks.end());
+  if (counts.empty()) {
+    if (!content_line(lc, line))
+      fail(f.path, at_line(lc.line()) + ": missing the vertex/face counts");
+    counts = split_ws(line);
+  }
+  std::uint64_t nv = 0, nf = 0;
+  if (counts.size() < 2 || !parse_int(counts[0], nv) || !parse_int(counts[1], nf) ||
+      (counts.size() > 2 && !parse_int(counts[2], ex->edges)))
+    fail(f.path, at_line(lc.line()) + ": expected '<vertices> <faces> <edges>' counts");
+  // Each vertex needs at least "x y z\n" (6 bytes), each face "1 0\n" (4 bytes).
+  const std::size_t left = f.size() - lc.consumed();
+  if (nv > left / 6 || nf > (left - nv * 6) / 4 + 1)
+    fail(f.path, at_line(lc.line()) + ": counts of " + std::to_string(nv) + " vertices and " +
+                     std::to_string(nf) + " faces do not fit in the " + std::to_string(left) +
+                     " bytes that follow (truncated file or wrong count)");
+  const std::size_t n = static_cast<std::size_t>(nv);
+  std::vector<double> pos[3];
+  for (auto& v : pos) v.resize(n);
+  std::vector<std::vector<double>> extra;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!content_line(lc, line))
+      fail(f.path, at_line(lc.line()) + ": file ends after " + std::to_string(i) + " of " +
+                       std::to_string(n) + " vertices");
+    Tokenizer tk(line);
+    std::string_view tok;
+    std::size_t k = 0;
+    while (tk.next(tok)) {
+      double v;
+      if (!parse_double(tok, v))
+        fail(f.path, at_line(lc.line()) + ": '" + std::string(tok.substr(0, 40)) +
+                         "' is not a number (vertex " + std::to_string(i) + ")");
+      if (k < 3) {
+        pos[k][i] = v;
+      } else {
+        if (i == 0)
+          extra.emplace_back(n, 0.0);
+        else if (k - 3 >= extra.size())
+          fail(f.path, at_line(lc.line()) + ": vertex " + std::to_string(i) +
+                           " has more values than the first vertex");
+        extra[k - 3][i] = v;
+      }
+      ++k;
+    }
+    if (k < 3 || (k - 3) != extra.size())
+      fail(f.path, at_line(lc.line()) + ": vertex " + std::to_string(i) + " has " +
+                       std::to_string(k) + " values, expected " + std::to_string(3 + extra.size()));
+  }
+  ex->face_start.reserve(static_cast<std::size_t>(nf) + 1);
+  ex->face_start.push_back(0);
+  ex->face_rest.reserve(static_cast<std::size_t>(nf));
+  for (std::uint64_t fi = 0; fi < nf; ++fi) {
+    if (!content_line(lc, line))
+      fail(f.path, at_line(lc.line()) + ": file ends after " + std::to_string(fi) + " of " +
+                       std::to_string(nf) + " faces");
+    Tokenizer tk(line);
+    std::string_view tok;
+    std::uint32_t m = 0;
+    if (!tk.next(tok) || !parse_int(tok, m))
+      fail(f.path, at_line(lc.line()) + ": expected a face vertex count, found '" +
+                       std::string(tok.substr(0, 40)) + "'");
+    for (std::uint32_t j = 0; j < m; ++j) {
+      std::int64_t idx;
+      if (!tk.next(tok) || !parse_int(tok, idx))
+        fail(f.path, at_line(lc.line()) + ": face " + std::to_string(fi) + " needs " +
+                         std::to_string(m) + " vertex indices");
+      if (idx < 0 || static_cast<std::uint64_t>(idx) >= nv)
+        fail(f.path, at_line(lc.line()) + ": face " + std::to_string(fi) + " has vertex index " +
+                         std::to_string(idx) + " out of range (" + std::to_string(nv) +
+                         " vertices)");
+      ex->face_index.push_back(idx);
+    }
+    ex->face_start.push_back(static_cast<std::uint32_t>(ex->face_index.size()));
+    ex->face_rest.emplace_back(tk.rest());
+  }
+  PointCloud c;
+  const bool normals = kw.find('N') != std::string::npos && kw != "OFF";
+  for (std::size_t k = 0; k < extra.size(); ++k) {
+    Attribute a;
+    if (normals && k < 3)
+      a.name = std::string("n") + "xyz"[k];
+    else if (kw.find('C') != std::string::npos && k - (normals ? 3 : 0) < 4)
+      a.name = std::string(k - (normals ? 3 : 0) == 0   ? "red"
+                           : k - (normals ? 3 : 0) == 1 ? "green"
+                           : k - (normals ? 3 : 0) == 2 ? "blue"
+                                                        : "alpha");
+    else
+      a.name = "col" + std::to_string(k + 3);
+    a.type = ScalarType::Float64;
+    a.bytes.resize(n * 8);
+    std::memcpy(a.bytes.data(), extra[k].data(), n * 8);
+    c.attributes.push_back(std::move(a));
+  }
+  set_positions(c, std::move(pos[0]), std::move(pos[1]), std::move(pos[2]));
+  c.meta.format = Format::Off;
+  c.meta.encoding = "ascii";
+  c.meta.extras = ex;
+  return c;
+}
+
+void write_off(const std::string& path, const PointCloud& c, WriteReport& rep) {
+  const auto* ex = dynamic_cast<const OffExtras*>(c.meta.extras.get());
+  // Faces: the OFF file's own, or a PLY 'face' element's vertex index lists.
+  std::vector<std::uint32_t> start{0};
+  std::vector<std::int64_t> index;
+  const std::vector<std::string>* rest = nullptr;
+  if (ex) {
+    start = ex->face_start;
+    index = ex->face_index;
+    rest = &ex->face_rest;
+  } else if (const auto* pe = dynamic_cast<const PlyExtras*>(c.meta.extras.get())) {
+    for (const auto& e : pe->elements) {
+      if (e.name != "face" || e.props.size() != 1 || !e.props[0].is_list) continue;
+      const auto& p = e.props[0];
+      const std::uint8_t* d = e.data.data();
+      for (std::uint64_t r = 0; r < e.count; ++r) {
+        const auto m = static_cast<std::size_t>(scalar_to_double(p.count_type, d));
+        d += scalar_size(p.count_type);
+        for (std::size_t j = 0; j < m; ++j, d += scalar_size(p.type))
+          index.push_back(static_cast<std::int64_t>(scalar_to_double(p.type, d)));
+        start.push_back(static_cast<std::uint32_t>(index.size()));
+      }
+    }
+  }
+  if (start.size() <= 1 || !ex) report_foreign_extras(c, Format::Off, rep);
+  if (!c.attributes.empty()) {
+    std::string names;
+    for (const auto& a : c.attributes) names += (names.empty() ? "" : ", ") + a.name;
+    rep.dropped.push_back("per-point attributes (" + names + "): OFF keeps positions only");
+  }
+  std::vector<double> pos[3];
+  output_coords(c, pos[0], pos[1], pos[2]);
+  const bool f32 = all_float_exact(pos[0]) && all_float_exact(pos[1]) && all_float_exact(pos[2]);
+  const std::size_t nf = start.size() - 1;
+  AtomicFile out(path);
+  std::string buf = "OFF\n" + std::to_string(c.size()) + " " + std::to_string(nf) + " " +
+                    std::to_string(ex ? ex->edges : 0) + "\n";
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    for (int a = 0; a < 3; ++a) {
+      if (a) buf += ' ';
+      if (f32)
+        append_float(buf, static_cast<float>(pos[a][i]));
+      else
+        append_double(buf, pos[a][i]);
+    }
+    buf += '\n';
+    out.flush_if_large(buf);
+  }
+  for (std::size_t k = 0; k < nf; ++k) {
+    append_int(buf, start[k + 1] - start[k]);
+    for (std::uint32_t j = start[k]; j < start[k + 1]; ++j) {
+      buf += ' ';
+      append_int(buf, index[j]);
+    }
+    if (rest && k < rest->size() && !(*rest)[k].empty()) {
+      buf += ' ';
+      buf += (*rest)[k];
+    }
+    buf += '\n';
+    out.flush_if_large(buf);
+  }
+  out.write(buf);
+  out.commit();
+}
+
+}  // namespace simfilter::io
