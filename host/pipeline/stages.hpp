@@ -24,9 +24,13 @@ namespace simfilter::pipeline {
 //   Octree::candidates(p, search). Every sum over a neighbourhood is accumulated in float32 in
 //   that canonical order (block cells dz, dy, dx from -h to +h; sorted slot order inside a cell),
 //   one term at a time, as `acc = acc + term`.
-// * Covariances (MCM, normals): offsets d = q - p (p the query point), first pass m = sum(d) / k,
-//   second pass M = sum((d - m)(d - m)^T) / k with sf_sym3_add_outer, then sf_sym3_scale(M, 1/k);
-//   eigen-problems with sf_eig_sym3 (kernels/common/sf_geom.h). k = ball count (as float).
+// * Covariances (MCM, normals, bilateral): offsets d = q - p (p the query point), inv = 1.0f / k
+//   (k = ball count as float), first pass m = sf_scale(sum d, inv), second pass
+//   M = sf_sym3_scale(sum sf_sym3_add_outer((d - m)), inv) with (d - m) = sf_sub(sf_sub(q, p), m);
+//   weighted (inverse density): sums of w d and w, sf_sym3_add_outer_w, inv = 1 / sum w.
+//   Eigen-problems with sf_eig_sym3 (kernels/common/sf_geom.h). Gaussians are
+//   SF_EXP(-(x * inv)) with inv = 1.0f / (2 s^2) or 1.0f / sigma^2 precomputed, as written below.
+// * Reference implementation of each formula: host/reference/reference_backend.cpp.
 // * Flags: SF_FLAG_* bits of sf_geom.h, OR-ed over stages.
 // ---------------------------------------------------------------------------------------------
 
@@ -114,7 +118,7 @@ class StageBackend {
 
   /// Descriptors: reads b.s*, b.v*, b.p* (HeightOfGraph), b.n*, b.t1*, flags; writes b.desc and
   /// may negate b.t1* (orientation rule, sf_orientation_flip / sf_rotate180). Samples: the
-  /// non-isolated members q of B(p_S), (a, b) = (<q_S - p_S, t1>, <q_S - p_S, t2>), value
+  /// members q of B(p_S) (all of them), (a, b) = (<q_S - p_S, t1>, <q_S - p_S, t2>), value
   /// h = <V(q), n(p)> or <q - p_S, n(p)>. Nodes x_i = -r + (i + 0.5) * (2r / G).
   /// NormalizedGaussian: s = rbf_width * 2r/G, w = exp(-((a - x_i)^2 + (b - y_j)^2) / (2 s^2)),
   /// node = sum(w h) / sum(w) (0 if sum(w) == 0). RbfSolve: the rbf_samples samples nearest to
@@ -125,10 +129,10 @@ class StageBackend {
 
   /// Similarity weighting and update: reads b.s*, b.v*, b.n*, b.t1*, b.desc, flags; writes
   /// b.o*, b.wsum, b.ncand. For each non-isolated p, candidates q = non-isolated points of
-  /// tree.candidates(p_S, search) (p included), d2 = sum_k (P_k(p) - P_k(q))^2 / G^2 (nodes in
-  /// index order), w = exp(-d2 / sigma^2), v(q) = (<V,t1>, <V,t2>, <V,n>)(q) in q's frame,
-  /// delta = sum(w v) / sum(w), o = p_S + ((delta_x t1 + delta_y t2) + delta_z n), t2 = n x t1.
-  /// Isolated points: o = p (not moved), wsum = 0, ncand = 0.
+  /// tree.candidates(p_S, search) (p included), d2 = (sum_k (P_k(p) - P_k(q))^2) * (1/G^2) (nodes
+  /// in index order), w = SF_EXP(-(d2 * (1 / sigma^2))), v(q) = (<V,t1>, <V,t2>, <V,n>)(q) in q's
+  /// frame, delta = sum(w v) / sum(w), o = p_S + ((delta_x t1 + delta_y t2) + delta_z n), t2 = n x
+  /// t1. Isolated points: o = p (not moved), wsum = 0, ncand = 0.
   virtual void similarity(const Octree& tree, const StageParams& p, Buffers& b) = 0;
 
   /// One bilateral step (ALGORITHM.md section 7). Reads tree.sorted_* (== b.p*), writes b.o*:

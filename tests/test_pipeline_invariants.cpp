@@ -1,0 +1,316 @@
+// test_pipeline_invariants.cpp: invariants of the whole filter (plane, translation, rotations,
+// count/order/properties, finiteness, invalid points, cancellation, dumps).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <simfilter/denoise.hpp>
+#include <simfilter/error.hpp>
+
+namespace {
+
+using namespace simfilter;
+
+// Noisy samples of the surface of the cube [-1, 1]^3 (noise sigma in length units).
+void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<double>& x,
+                std::vector<double>& y, std::vector<double>& z) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> face(0, 5);
+  std::normal_distribution<double> g(0.0, sigma);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int f = face(rng);
+    double p[3] = {u(rng), u(rng), u(rng)};
+    p[f / 2] = (f % 2) ? 1.0 : -1.0;
+    x.push_back(p[0] + g(rng));
+    y.push_back(p[1] + g(rng));
+    z.push_back(p[2] + g(rng));
+  }
+}
+
+DenoiseParams reference_params() {
+  DenoiseParams p;
+  p.backend = Backend::Reference;
+  return p;
+}
+
+TEST(PipelineInvariants, NoiseFreePlaneDoesNotMove) {
+  // A tilted plane, randomly sampled: every stage sees an exact plane (to float rounding).
+  const std::uint64_t seed = 101;
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> x, y, z;
+  for (int i = 0; i < 20000; ++i) {
+    const double a = u(rng), b = u(rng);
+    x.push_back(a);
+    y.push_back(b);
+    z.push_back(0.3 * a - 0.2 * b + 0.5);
+  }
+  PointCloud c = make_cloud(x, y, z);
+  const PointCloud in = c;
+  const DenoiseReport rep = denoise(c, reference_params());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    for (int ax = 0; ax < 3; ++ax)
+      worst = std::max(worst, std::fabs(c.absolute(i, ax) - in.absolute(i, ax)));
+  EXPECT_LT(worst, 1e-5 * rep.radius) << "seed " << seed << " r " << rep.radius;
+  EXPECT_GT(rep.radius, 0.0);
+}
+
+TEST(PipelineInvariants, TranslationTranslatesTheOutput) {
+  const std::uint64_t seed = 202;
+  std::vector<double> x, y, z;
+  noisy_cube(8000, 0.01, seed, x, y, z);
+  PointCloud a = make_cloud(x, y, z);
+  const double t[3] = {12345.5, -6789.25, 250000.125};  // georeferenced-like offsets
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] += t[0], y[i] += t[1], z[i] += t[2];
+  PointCloud b = make_cloud(x, y, z);
+  const DenoiseReport ra = denoise(a, reference_params());
+  const DenoiseReport rb = denoise(b, reference_params());
+  EXPECT_EQ(ra.radius, rb.radius);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (int ax = 0; ax < 3; ++ax)
+      worst = std::max(worst, std::fabs((b.absolute(i, ax) - t[ax]) - a.absolute(i, ax)));
+  // Centring in double makes the float32 work identical; only the double offsets round.
+  EXPECT_LT(worst, 1e-9 * 250000.0 + 1e-7) << "seed " << seed;
+}
+
+// Noisy cube plus 8 isolated markers at (+-A, +-A, +-A) so the bounding box is an exact cube
+// centred at the origin: a 90-degree rotation about z then maps octree cells onto cells.
+PointCloud cube_with_markers(std::size_t n, std::uint64_t seed, bool rotate) {
+  std::vector<double> x, y, z;
+  noisy_cube(n, 0.01, seed, x, y, z);
+  for (int m = 0; m < 8; ++m) {
+    x.push_back((m & 1) ? 1.5 : -1.5);
+    y.push_back((m & 2) ? 1.5 : -1.5);
+    z.push_back((m & 4) ? 1.5 : -1.5);
+  }
+  if (rotate)
+    for (std::size_t i = 0; i < x.size(); ++i) {  // (x, y) -> (-y, x), exact in floating point
+      const double xi = x[i];
+      x[i] = -y[i];
+      y[i] = xi;
+    }
+  return make_cloud(x, y, z);
+}
+
+TEST(PipelineInvariants, RotationByNinetyDegreesRotatesTheOutput) {
+  const std::uint64_t seed = 303;
+  PointCloud a = cube_with_markers(8000, seed, false);
+  PointCloud b = cube_with_markers(8000, seed, true);
+  const DenoiseReport ra = denoise(a, reference_params());
+  const DenoiseReport rb = denoise(b, reference_params());
+  EXPECT_EQ(ra.radius, rb.radius);
+  std::vector<double> diff;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double ex = -a.absolute(i, 1), ey = a.absolute(i, 0), ez = a.absolute(i, 2);
+    diff.push_back(std::max({std::fabs(b.absolute(i, 0) - ex), std::fabs(b.absolute(i, 1) - ey),
+                             std::fabs(b.absolute(i, 2) - ez)}));
+  }
+  std::sort(diff.begin(), diff.end());
+  const double r = ra.radius;
+  // Same balls, same candidate sets; only the summation order inside them changes, so every
+  // point agrees to float rounding amplified by the eigen-solves and the T = 8 MCM steps
+  // (measured: 99.9% within 1.1e-6 r, max 4.3e-6 r).
+  const double q999 = diff[diff.size() * 999 / 1000];
+  EXPECT_LT(q999, 1e-5 * r) << "seed " << seed;
+  EXPECT_LT(diff.back(), 1e-4 * r) << "seed " << seed;
+  RecordProperty("max_diff_over_r", std::to_string(diff.back() / r));
+  std::printf("90-degree rotation: max |diff| = %.3g r, 99.9%% = %.3g r\n", diff.back() / r,
+              q999 / r);
+}
+
+// Rotation by an arbitrary angle about an arbitrary axis through the centre.
+PointCloud rotated_cube(std::size_t n, std::uint64_t seed, const double R[3][3]) {
+  std::vector<double> x, y, z;
+  noisy_cube(n, 0.01, seed, x, y, z);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const double p[3] = {x[i], y[i], z[i]};
+    x[i] = R[0][0] * p[0] + R[0][1] * p[1] + R[0][2] * p[2];
+    y[i] = R[1][0] * p[0] + R[1][1] * p[1] + R[1][2] * p[2];
+    z[i] = R[2][0] * p[0] + R[2][1] * p[1] + R[2][2] * p[2];
+  }
+  return make_cloud(x, y, z);
+}
+
+struct RotationDiff {
+  double rms = 0.0, max = 0.0, q99 = 0.0;
+};
+
+RotationDiff arbitrary_rotation_diff(std::size_t n, std::uint64_t seed, int search,
+                                     double* radius) {
+  const double ang = 0.7, s = std::sin(ang), c = std::cos(ang);
+  double ax[3] = {0.3, -0.5, 0.8};
+  const double l = std::sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
+  for (double& v : ax) v /= l;
+  double R[3][3];  // Rodrigues
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) R[i][j] = (i == j ? c : 0.0) + (1 - c) * ax[i] * ax[j];
+  R[0][1] -= s * ax[2], R[0][2] += s * ax[1], R[1][0] += s * ax[2];
+  R[1][2] -= s * ax[0], R[2][0] -= s * ax[1], R[2][1] += s * ax[0];
+  const double I[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  PointCloud a = rotated_cube(n, seed, I);
+  PointCloud b = rotated_cube(n, seed, R);
+  DenoiseParams p = reference_params();
+  p.search = search;
+  p.radius = 0.2;  // fixed: the estimate's sample counts differ at float level after rotation
+  denoise(a, p);
+  denoise(b, p);
+  std::vector<double> d;
+  double ss = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    double e = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double ex =
+          R[k][0] * a.absolute(i, 0) + R[k][1] * a.absolute(i, 1) + R[k][2] * a.absolute(i, 2);
+      e += (b.absolute(i, k) - ex) * (b.absolute(i, k) - ex);
+    }
+    ss += e;
+    d.push_back(std::sqrt(e));
+  }
+  std::sort(d.begin(), d.end());
+  *radius = p.radius;
+  return {std::sqrt(ss / static_cast<double>(n)), d.back(), d[d.size() * 99 / 100]};
+}
+
+TEST(PipelineInvariants, ArbitraryRotationChangesOnlyTheCandidateSets) {
+  const std::uint64_t seed = 404;
+  double r = 0.0;
+  // 1. Candidate block covering the whole cloud (8 cells each way, octree level 3): candidate
+  //    sets are rotation invariant, so the output must rotate to float rounding (balls are the
+  //    same sets barring exact-r ties, which a random cloud does not have).
+  //    Measured: 99% within 2.2e-6 r; max 1.2e-3 r (a few points whose quadrant rule or
+  //    degenerate-frame test is a near-tie, decided differently after rounding).
+  const RotationDiff whole = arbitrary_rotation_diff(3000, seed, 8, &r);
+  EXPECT_LT(whole.q99, 1e-5 * r) << "seed " << seed;
+  EXPECT_LT(whole.max, 0.01 * r) << "seed " << seed;
+  // 2. The 27-cell block: the candidate sets now depend on the grid's orientation. Measured
+  //    on this cloud (noise 0.01 = 0.05 r): RMS 0.016 r, 99% 0.049 r, max 0.085 r; the bounds
+  //    are about twice that.
+  const RotationDiff local = arbitrary_rotation_diff(3000, seed, 1, &r);
+  std::printf("arbitrary rotation, whole-cloud candidates: rms %.3g r, 99%% %.3g r, max %.3g r\n",
+              whole.rms / r, whole.q99 / r, whole.max / r);
+  std::printf("arbitrary rotation, 27-cell candidates:     rms %.3g r, 99%% %.3g r, max %.3g r\n",
+              local.rms / r, local.q99 / r, local.max / r);
+  EXPECT_LT(local.rms, 0.03 * r) << "seed " << seed;
+  EXPECT_LT(local.max, 0.17 * r) << "seed " << seed;
+  EXPECT_GT(local.rms, whole.rms);  // the candidate sets are what changes the output
+}
+
+TEST(PipelineInvariants, CountOrderPropertiesAndInvalidPointsPreserved) {
+  const std::uint64_t seed = 505;
+  std::vector<double> x, y, z;
+  noisy_cube(6000, 0.01, seed, x, y, z);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  x[10] = nan;
+  y[20] = inf;
+  z[30] = -inf;
+  PointCloud c = make_cloud(x, y, z);
+  Attribute label{"label", ScalarType::Int32, {}};
+  Attribute red{"red", ScalarType::UInt8, {}};
+  label.bytes.resize(c.size() * 4);
+  red.bytes.resize(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    label.set(i, static_cast<double>(i) * 7.0 - 1000.0);
+    red.set(i, static_cast<double>(i % 256));
+  }
+  c.attributes = {label, red};
+  const PointCloud in = c;
+  DenoiseReport rep = denoise(c, reference_params());
+  ASSERT_EQ(c.size(), in.size());
+  EXPECT_EQ(rep.invalid, 3u);
+  EXPECT_EQ(rep.points, in.size());
+  ASSERT_EQ(c.attributes.size(), 2u);
+  for (std::size_t a = 0; a < 2; ++a) {
+    EXPECT_EQ(c.attributes[a].name, in.attributes[a].name);
+    EXPECT_EQ(c.attributes[a].bytes, in.attributes[a].bytes);
+  }
+  for (std::size_t i : {std::size_t{10}, std::size_t{20}, std::size_t{30}}) {
+    EXPECT_EQ(std::memcmp(&c.x[i], &in.x[i], 4), 0);  // bit for bit, NaN included
+    EXPECT_EQ(std::memcmp(&c.y[i], &in.y[i], 4), 0);
+    EXPECT_EQ(std::memcmp(&c.z[i], &in.z[i], 4), 0);
+  }
+  double moved_max = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    if (!in.valid(i)) continue;
+    ASSERT_TRUE(std::isfinite(c.x[i]) && std::isfinite(c.y[i]) && std::isfinite(c.z[i])) << i;
+    const double d = std::hypot(c.x[i] - in.x[i], c.y[i] - in.y[i], c.z[i] - in.z[i]);
+    moved_max = std::max(moved_max, d);
+  }
+  // Order preserved: each point stays near its own input (noise 0.01, radius ~0.14).
+  EXPECT_LT(moved_max, rep.radius) << "seed " << seed;
+  EXPECT_GT(moved_max, 0.0);
+}
+
+TEST(PipelineInvariants, DumpFieldsAreAddedPerPoint) {
+  std::vector<double> x, y, z;
+  noisy_cube(4000, 0.01, 606, x, y, z);
+  PointCloud c = make_cloud(x, y, z);
+  DumpFields dump;
+  dump.smooth = dump.height = dump.normal = dump.tangent = dump.descriptor = true;
+  dump.weight_sum = dump.candidates = true;
+  DenoiseParams p = reference_params();
+  p.grid = 3;
+  const PointCloud in = c;
+  denoise(c, p, dump);
+  for (const char* name :
+       {"smooth_x", "smooth_y", "smooth_z", "v_x", "v_y", "v_z", "n_x", "n_y", "n_z", "t1_x",
+        "t1_y", "t1_z", "desc_0", "desc_8", "weight_sum", "candidate_count"})
+    ASSERT_NE(c.find(name), nullptr) << name;
+  EXPECT_EQ(c.find("desc_9"), nullptr);
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    // p = p_S + V, per point, in input order.
+    for (int ax = 0; ax < 3; ++ax) {
+      const char* s[3] = {"smooth_x", "smooth_y", "smooth_z"};
+      const char* v[3] = {"v_x", "v_y", "v_z"};
+      EXPECT_NEAR(c.find(s[ax])->get(i) + c.find(v[ax])->get(i), in.absolute(i, ax), 1e-5);
+    }
+    const double n2 = std::pow(c.find("n_x")->get(i), 2) + std::pow(c.find("n_y")->get(i), 2) +
+                      std::pow(c.find("n_z")->get(i), 2);
+    EXPECT_NEAR(n2, 1.0, 1e-5);
+    EXPECT_GE(c.find("weight_sum")->get(i), 1.0 - 1e-6);  // self weight 1
+    EXPECT_GE(c.find("candidate_count")->get(i), c.find("weight_sum")->get(i) - 1e-3);
+  }
+}
+
+TEST(PipelineInvariants, CancelThrowsAndLeavesTheCloudUnchanged) {
+  std::vector<double> x, y, z;
+  noisy_cube(3000, 0.01, 707, x, y, z);
+  PointCloud c = make_cloud(x, y, z);
+  const PointCloud in = c;
+  std::vector<std::string> seen;
+  DenoiseParams p = reference_params();
+  p.progress = [&](const std::string& stage, double f) {
+    seen.push_back(stage);
+    EXPECT_GE(f, 0.0);
+    EXPECT_LE(f, 1.0);
+    return stage != "descriptors";
+  };
+  EXPECT_THROW(denoise(c, p), Cancelled);
+  EXPECT_EQ(c.x, in.x);
+  EXPECT_EQ(c.z, in.z);
+  EXPECT_NE(std::find(seen.begin(), seen.end(), "mcm"), seen.end());
+}
+
+TEST(PipelineInvariants, BadParametersAreUsageErrors) {
+  std::vector<double> x, y, z;
+  noisy_cube(500, 0.01, 808, x, y, z);
+  PointCloud c = make_cloud(x, y, z);
+  DenoiseParams p = reference_params();
+  p.grid = 1;
+  EXPECT_THROW(denoise(c, p), UsageError);
+  p = reference_params();
+  p.orientation = NormalOrientation::InputNormals;  // no nx, ny, nz in this cloud
+  EXPECT_THROW(denoise(c, p), UsageError);
+  p = reference_params();
+  p.sigma = -1.0;
+  EXPECT_THROW(denoise(c, p), UsageError);
+  EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
+}
+
+}  // namespace
