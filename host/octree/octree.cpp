@@ -82,30 +82,43 @@ CellCoord cell_of(const OctreeGrid& g, float x, float y, float z) {
           sf_cell_coord(z, g.min[2], g.inv_cell, g.dim)};
 }
 
-std::uint32_t lookup(const std::vector<std::uint64_t>& keys, std::uint64_t key) {
-  const auto it = std::lower_bound(keys.begin(), keys.end(), key);
-  if (it == keys.end() || *it != key) return Octree::kNone;
-  return static_cast<std::uint32_t>(it - keys.begin());
+// Multiplicative hash of a cell key onto a table of 2^(64 - shift) slots.
+inline std::size_t hash_slot(std::uint64_t key, int shift) {
+  return static_cast<std::size_t>((key * 0x9e3779b97f4a7c15ULL) >> shift);
 }
 
-// Calls fn(cell index) for every non-empty cell of the block of half-width w around c, in
-// canonical order: dz outermost, then dy, then dx, each ascending.
+constexpr std::uint64_t kEmptySlot = ~std::uint64_t{0};  // never a key: keys use 63 bits
+
+}  // namespace
+
+// Calls fn(cell index) for every non-empty cell of the box of cells lo..hi (inclusive), in
+// canonical order: z outermost, then y, then x, each ascending.
 template <class Fn>
-void for_each_block_cell(const OctreeGrid& g, const std::vector<std::uint64_t>& keys, CellCoord c,
-                         int w, const Fn& fn) {
-  if (keys.empty()) return;
-  const long long dim = g.dim, hw = std::max(0, w);
-  const long long z0 = std::max(0LL, c.z - hw), z1 = std::min(dim - 1, c.z + hw);
-  const long long y0 = std::max(0LL, c.y - hw), y1 = std::min(dim - 1, c.y + hw);
-  const long long x0 = std::max(0LL, c.x - hw), x1 = std::min(dim - 1, c.x + hw);
-  for (long long cz = z0; cz <= z1; ++cz)
-    for (long long cy = y0; cy <= y1; ++cy)
-      for (long long cx = x0; cx <= x1; ++cx) {
-        const std::uint32_t ci =
-            lookup(keys, sf_morton_encode(static_cast<sf_uint>(cx), static_cast<sf_uint>(cy),
-                                          static_cast<sf_uint>(cz)));
-        if (ci != Octree::kNone) fn(ci);
+void Octree::for_each_cell_in(const std::uint32_t lo[3], const std::uint32_t hi[3],
+                              const Fn& fn) const {
+  if (cell_key_.empty()) return;
+  for (std::uint32_t cz = lo[2]; cz <= hi[2]; ++cz)
+    for (std::uint32_t cy = lo[1]; cy <= hi[1]; ++cy) {
+      const sf_ulong yz = sf_morton_encode(0u, cy, cz);
+      for (std::uint32_t cx = lo[0]; cx <= hi[0]; ++cx) {
+        const std::uint32_t ci = find_cell(yz | sf_morton_spread(cx));
+        if (ci != kNone) fn(ci);
       }
+    }
+}
+
+namespace {
+
+// The box of cells of the block of half-width w around the cell of a position, clipped.
+void block_box(const OctreeGrid& g, float x, float y, float z, int w, std::uint32_t lo[3],
+               std::uint32_t hi[3]) {
+  const CellCoord c = cell_of(g, x, y, z);
+  const std::uint32_t cc[3] = {c.x, c.y, c.z};
+  const std::uint32_t hw = static_cast<std::uint32_t>(std::max(0, w));
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = cc[a] > hw ? cc[a] - hw : 0u;
+    hi[a] = (g.dim - 1u - cc[a]) > hw ? cc[a] + hw : g.dim - 1u;
+  }
 }
 
 }  // namespace
@@ -149,35 +162,39 @@ void Octree::build(const float* x, const float* y, const float* z, std::size_t n
   grid_ = choose_grid(lo, hi, m > 0, min_cell_edge);
   const OctreeGrid g = grid_;
 
-  // Keys of the finite points, compacted in input order.
-  point_key_.resize(m);
-  order_.resize(m);
+  // Records (key, index, position) of the finite points, compacted in input order, sorted by
+  // key (stable), then split into the sorted arrays. Carrying the positions through the sort
+  // keeps every pass sequential; gathering them afterwards by index would miss cache per point.
+  sort_a_.resize(m);
+  sort_b_.resize(m);
+  OctreeSortRecord* ra = sort_a_.data();
   parallel_chunks(workers, n, [&](int t, std::size_t b, std::size_t e) {
     std::size_t o = parts[static_cast<std::size_t>(t)].offset;
     for (std::size_t i = b; i < e; ++i) {
       if (!(std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]))) continue;
       const CellCoord c = cell_of(g, x[i], y[i], z[i]);
-      point_key_[o] = sf_morton_encode(c.x, c.y, c.z);
-      order_[o] = static_cast<std::uint32_t>(i);
-      ++o;
+      ra[o++] = {sf_morton_encode(c.x, c.y, c.z), static_cast<std::uint32_t>(i), x[i], y[i], z[i]};
     }
   });
+  const int sort_workers = worker_count(threads, m);
+  sort_records(sort_a_.data(), sort_b_.data(), m, 3 * g.level, sort_workers);
 
-  radix_sort_pairs(point_key_, order_, scratch_keys_, scratch_idx_, 3 * g.level,
-                   worker_count(threads, m));
-
-  // Sorted coordinates and the inverse permutation.
+  point_key_.resize(m);
+  order_.resize(m);
   sx_.resize(m);
   sy_.resize(m);
   sz_.resize(m);
   rank_.assign(n, kNone);
-  parallel_chunks(worker_count(threads, m), m, [&](int, std::size_t b, std::size_t e) {
+  const OctreeSortRecord* rb = sort_b_.data();
+  parallel_chunks(sort_workers, m, [&](int, std::size_t b, std::size_t e) {
     for (std::size_t s = b; s < e; ++s) {
-      const std::uint32_t i = order_[s];
-      sx_[s] = x[i];
-      sy_[s] = y[i];
-      sz_[s] = z[i];
-      rank_[i] = static_cast<std::uint32_t>(s);
+      const OctreeSortRecord& r = rb[s];
+      point_key_[s] = r.key;
+      order_[s] = r.index;
+      sx_[s] = r.x;
+      sy_[s] = r.y;
+      sz_[s] = r.z;
+      rank_[r.index] = static_cast<std::uint32_t>(s);
     }
   });
 
@@ -195,6 +212,20 @@ void Octree::build(const float* x, const float* y, const float* z, std::size_t n
     ++cell_count_.back();
     point_cell_[s] = static_cast<std::uint32_t>(cell_key_.size() - 1);
   }
+
+  // Hash of the cell keys (load factor <= 1/2) for constant-time neighbour lookups.
+  int bits = 1;
+  while ((std::size_t{1} << bits) < 2 * cell_key_.size()) ++bits;
+  hash_shift_ = 64 - bits;
+  hash_key_.assign(std::size_t{1} << bits, kEmptySlot);
+  hash_cell_.resize(std::size_t{1} << bits);
+  const std::size_t mask = hash_key_.size() - 1;
+  for (std::size_t c = 0; c < cell_key_.size(); ++c) {
+    std::size_t h = hash_slot(cell_key_[c], hash_shift_);
+    while (hash_key_[h] != kEmptySlot) h = (h + 1) & mask;
+    hash_key_[h] = cell_key_[c];
+    hash_cell_[h] = static_cast<std::uint32_t>(c);
+  }
 }
 
 std::uint64_t Octree::key_of(float x, float y, float z) const {
@@ -203,28 +234,47 @@ std::uint64_t Octree::key_of(float x, float y, float z) const {
 }
 
 std::uint32_t Octree::find_cell(std::uint64_t key) const {
-  return lookup(cell_key_, key);
+  if (hash_key_.empty()) return kNone;
+  const std::size_t mask = hash_key_.size() - 1;
+  for (std::size_t h = hash_slot(key, hash_shift_);; h = (h + 1) & mask) {
+    const std::uint64_t k = hash_key_[h];
+    if (k == key) return hash_cell_[h];
+    if (k == kEmptySlot) return kNone;
+  }
 }
 
 void Octree::block_cells(float x, float y, float z, int halfwidth,
                          std::vector<std::uint32_t>& out) const {
-  for_each_block_cell(grid_, cell_key_, cell_of(grid_, x, y, z), halfwidth,
-                      [&](std::uint32_t ci) { out.push_back(ci); });
+  std::uint32_t lo[3], hi[3];
+  block_box(grid_, x, y, z, halfwidth, lo, hi);
+  for_each_cell_in(lo, hi, [&](std::uint32_t ci) { out.push_back(ci); });
 }
 
 void Octree::ball(float x, float y, float z, float r, std::vector<std::uint32_t>& out) const {
   const float r2 = r * r;
-  for_each_block_cell(grid_, cell_key_, cell_of(grid_, x, y, z), halfwidth_for(r),
-                      [&](std::uint32_t ci) {
-                        const std::uint32_t b = cell_start_[ci], e = b + cell_count_[ci];
-                        for (std::uint32_t s = b; s < e; ++s)
-                          if (sf_dist2(x, y, z, sx_[s], sy_[s], sz_[s]) <= r2) out.push_back(s);
-                      });
+  // Only the cells that the box [p - r', p + r'] touches: r' exceeds r by more than the float
+  // rounding of the distance test, and cell coordinates are monotone in the position, so every
+  // q with sf_dist2(p, q) <= r * r lies in them. The result equals a scan of the whole
+  // halfwidth_for(r) block in canonical order, since cells are visited in the same order.
+  const float rr = std::fabs(r) * (1.0f + 0x1p-20f);
+  const float p[3] = {x, y, z};
+  std::uint32_t lo[3], hi[3];
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = sf_cell_coord(p[a] - rr, grid_.min[a], grid_.inv_cell, grid_.dim);
+    hi[a] = sf_cell_coord(p[a] + rr, grid_.min[a], grid_.inv_cell, grid_.dim);
+  }
+  for_each_cell_in(lo, hi, [&](std::uint32_t ci) {
+    const std::uint32_t b = cell_start_[ci], e = b + cell_count_[ci];
+    for (std::uint32_t s = b; s < e; ++s)
+      if (sf_dist2(x, y, z, sx_[s], sy_[s], sz_[s]) <= r2) out.push_back(s);
+  });
 }
 
 void Octree::candidates(float x, float y, float z, int halfwidth,
                         std::vector<std::uint32_t>& out) const {
-  for_each_block_cell(grid_, cell_key_, cell_of(grid_, x, y, z), halfwidth, [&](std::uint32_t ci) {
+  std::uint32_t lo[3], hi[3];
+  block_box(grid_, x, y, z, halfwidth, lo, hi);
+  for_each_cell_in(lo, hi, [&](std::uint32_t ci) {
     const std::uint32_t b = cell_start_[ci], e = b + cell_count_[ci];
     for (std::uint32_t s = b; s < e; ++s) out.push_back(s);
   });

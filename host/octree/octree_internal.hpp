@@ -29,11 +29,11 @@ OctreeGrid choose_grid(const float lo[3], const float hi[3], bool any, float r);
 /// float rounding of (p - min) * inv_cell is below 2^(level-22) cells.
 double rounding_margin(int level);
 
-/// Stable LSD radix sort of (key, value) pairs on the low key_bits bits of the keys, using up to
-/// `workers` threads. tmp_keys / tmp_vals are scratch (resized as needed; capacity is reused).
-/// The result is in keys / vals (vectors may be swapped with the scratch ones).
-void radix_sort_pairs(std::vector<std::uint64_t>& keys, std::vector<std::uint32_t>& vals,
-                      std::vector<std::uint64_t>& tmp_keys, std::vector<std::uint32_t>& tmp_vals,
-                      int key_bits, int workers);
+/// Stable sort of records by the low key_bits bits of their keys, using up to `workers`
+/// threads: one parallel counting pass on the top (up to 12) bits from a into b, then each
+/// bucket, now small enough to sit in cache, sorted on the remaining bits (LSD counting passes,
+/// insertion sort for tiny buckets). a and b hold n records; the result is in b, a is scratch.
+void sort_records(OctreeSortRecord* a, OctreeSortRecord* b, std::size_t n, int key_bits,
+                  int workers);
 
 }  // namespace simfilter::octree_detail

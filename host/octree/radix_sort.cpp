@@ -1,6 +1,6 @@
-// radix_sort.cpp: stable parallel LSD radix sort of (Morton key, index) pairs for the octree build.
+// radix_sort.cpp: stable parallel radix sort of the octree's point records by Morton key.
 #include <algorithm>
-#include <array>
+#include <cstring>
 #include <thread>
 
 #include "octree/octree_internal.hpp"
@@ -34,86 +34,107 @@ void parallel_chunks(int workers, std::size_t n,
 
 namespace {
 
-constexpr int kMaxDigitBits = 12;
+constexpr int kTopBits = 12;    // digit of the one pass over main memory
+constexpr int kLocalBits = 12;  // digits of the in-cache passes
+constexpr std::size_t kInsertionMax = 48;
 
-// One stable counting pass of `src` into `dst` on digit (shift, mask); Item is the element type
-// and key_of extracts the key from (array, position).
-template <class Item, class Key, class Move>
-void radix_pass(std::size_t n, int workers, int shift, std::uint32_t mask, const Key& key_of,
-                const Move& move, std::vector<std::uint32_t>& hist) {
-  const std::size_t buckets = static_cast<std::size_t>(mask) + 1;
-  hist.assign(buckets * static_cast<std::size_t>(workers), 0u);
-  parallel_chunks(workers, n, [&](int t, std::size_t b, std::size_t e) {
+// Stable insertion sort of a short run by key.
+void insertion_sort(OctreeSortRecord* r, std::size_t len) {
+  for (std::size_t i = 1; i < len; ++i) {
+    if (!(r[i].key < r[i - 1].key)) continue;
+    const OctreeSortRecord v = r[i];
+    std::size_t j = i;
+    for (; j > 0 && v.key < r[j - 1].key; --j) r[j] = r[j - 1];
+    r[j] = v;
+  }
+}
+
+// Stable sort of one bucket (records share every key bit at or above `bits`) into `out`, using
+// `tmp` as the other half of the ping-pong. counts: scratch of 2^kLocalBits entries.
+void sort_bucket(OctreeSortRecord* out, OctreeSortRecord* tmp, std::size_t len, int bits,
+                 std::vector<std::uint32_t>& counts) {
+  if (len < 2 || bits <= 0) return;
+  if (len <= kInsertionMax) {
+    insertion_sort(out, len);
+    return;
+  }
+  const int passes = (bits + kLocalBits - 1) / kLocalBits;
+  const int digit = (bits + passes - 1) / passes;
+  const std::uint64_t mask = (std::uint64_t{1} << digit) - 1u;
+  // With an odd number of passes start from tmp so that the last pass lands in out.
+  OctreeSortRecord* src = out;
+  OctreeSortRecord* dst = tmp;
+  if (passes % 2) {
+    std::memcpy(tmp, out, len * sizeof(OctreeSortRecord));
+    src = tmp;
+    dst = out;
+  }
+  counts.resize(std::size_t{1} << digit);
+  for (int p = 0; p < passes; ++p) {
+    const int shift = p * digit;
+    std::fill(counts.begin(), counts.end(), 0u);
+    for (std::size_t i = 0; i < len; ++i) ++counts[(src[i].key >> shift) & mask];
+    std::uint32_t sum = 0;
+    for (std::uint32_t& c : counts) {
+      const std::uint32_t v = c;
+      c = sum;
+      sum += v;
+    }
+    for (std::size_t i = 0; i < len; ++i) dst[counts[(src[i].key >> shift) & mask]++] = src[i];
+    std::swap(src, dst);
+  }
+}
+
+}  // namespace
+
+void sort_records(OctreeSortRecord* a, OctreeSortRecord* b, std::size_t n, int key_bits,
+                  int workers) {
+  if (n == 0) return;
+  if (key_bits <= 0 || n < 2) {
+    std::memcpy(b, a, n * sizeof(OctreeSortRecord));
+    return;
+  }
+  const int top = std::min(kTopBits, key_bits);
+  const int shift = key_bits - top;
+  const std::size_t buckets = std::size_t{1} << top;
+  const std::uint64_t mask = buckets - 1u;
+
+  // Pass over main memory: a -> b by the top digit. Thread t's records of a digit follow
+  // thread t-1's, so the pass is stable for any number of workers.
+  std::vector<std::uint32_t> hist(buckets * static_cast<std::size_t>(workers), 0u);
+  parallel_chunks(workers, n, [&](int t, std::size_t lo, std::size_t hi) {
     std::uint32_t* h = hist.data() + buckets * static_cast<std::size_t>(t);
-    for (std::size_t i = b; i < e; ++i) ++h[(key_of(i) >> shift) & mask];
+    for (std::size_t i = lo; i < hi; ++i) ++h[(a[i].key >> shift) & mask];
   });
-  // Exclusive prefix over (digit, thread): thread t's items of a digit follow thread t-1's,
-  // which keeps the sort stable for any number of workers.
+  std::vector<std::uint32_t> start(buckets + 1, 0u);
   std::uint32_t sum = 0;
-  for (std::size_t d = 0; d < buckets; ++d)
+  for (std::size_t d = 0; d < buckets; ++d) {
+    start[d] = sum;
     for (int t = 0; t < workers; ++t) {
       std::uint32_t& c = hist[buckets * static_cast<std::size_t>(t) + d];
       const std::uint32_t v = c;
       c = sum;
       sum += v;
     }
-  parallel_chunks(workers, n, [&](int t, std::size_t b, std::size_t e) {
+  }
+  start[buckets] = sum;
+  parallel_chunks(workers, n, [&](int t, std::size_t lo, std::size_t hi) {
     std::uint32_t* h = hist.data() + buckets * static_cast<std::size_t>(t);
-    for (std::size_t i = b; i < e; ++i) move(i, h[(key_of(i) >> shift) & mask]++);
+    for (std::size_t i = lo; i < hi; ++i) b[h[(a[i].key >> shift) & mask]++] = a[i];
   });
-}
+  if (shift == 0) return;
 
-}  // namespace
-
-void radix_sort_pairs(std::vector<std::uint64_t>& keys, std::vector<std::uint32_t>& vals,
-                      std::vector<std::uint64_t>& tmp_keys, std::vector<std::uint32_t>& tmp_vals,
-                      int key_bits, int workers) {
-  const std::size_t n = keys.size();
-  if (key_bits <= 0 || n < 2) return;
-  const int passes = (key_bits + kMaxDigitBits - 1) / kMaxDigitBits;
-  const int digit = (key_bits + passes - 1) / passes;
-  const std::uint32_t mask = (1u << digit) - 1u;
-  std::vector<std::uint32_t> hist;
-  tmp_keys.resize(n);
-
-  if (key_bits <= 32) {
-    // Pack (key << 32 | value) so each pass moves 8 bytes instead of 12.
-    parallel_chunks(workers, n, [&](int, std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) keys[i] = (keys[i] << 32) | vals[i];
-    });
-    for (int p = 0; p < passes; ++p) {
-      const std::uint64_t* src = keys.data();
-      std::uint64_t* dst = tmp_keys.data();
-      radix_pass<std::uint64_t>(
-          n, workers, 32 + p * digit, mask, [src](std::size_t i) { return src[i]; },
-          [src, dst](std::size_t i, std::uint32_t to) { dst[to] = src[i]; }, hist);
-      keys.swap(tmp_keys);
+  // Each bucket on the remaining bits, in cache; workers take contiguous runs of buckets of
+  // about equal size (a worker owns every bucket that starts in its share of [0, n)).
+  parallel_chunks(workers, n, [&](int, std::size_t lo, std::size_t hi) {
+    std::vector<std::uint32_t> counts;
+    const std::size_t d0 = static_cast<std::size_t>(
+        std::lower_bound(start.begin(), start.end() - 1, lo) - start.begin());
+    for (std::size_t d = d0; d < buckets && start[d] < hi; ++d) {
+      if (start[d] < lo) continue;
+      sort_bucket(b + start[d], a + start[d], start[d + 1] - start[d], shift, counts);
     }
-    parallel_chunks(workers, n, [&](int, std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) {
-        vals[i] = static_cast<std::uint32_t>(keys[i]);
-        keys[i] >>= 32;
-      }
-    });
-    return;
-  }
-
-  tmp_vals.resize(n);
-  for (int p = 0; p < passes; ++p) {
-    const std::uint64_t* sk = keys.data();
-    const std::uint32_t* sv = vals.data();
-    std::uint64_t* dk = tmp_keys.data();
-    std::uint32_t* dv = tmp_vals.data();
-    radix_pass<std::uint64_t>(
-        n, workers, p * digit, mask, [sk](std::size_t i) { return sk[i]; },
-        [sk, sv, dk, dv](std::size_t i, std::uint32_t to) {
-          dk[to] = sk[i];
-          dv[to] = sv[i];
-        },
-        hist);
-    keys.swap(tmp_keys);
-    vals.swap(tmp_vals);
-  }
+  });
 }
 
 }  // namespace simfilter::octree_detail

@@ -7,6 +7,13 @@
 
 namespace simfilter {
 
+/// One finite point while the octree build sorts it (internal to the build).
+struct OctreeSortRecord {
+  std::uint64_t key;
+  std::uint32_t index;
+  float x, y, z;
+};
+
 /// The cubic grid of one octree level: cell (i, j, k) spans min + [i, i+1) * cell along x, etc.
 /// Cell coordinates are computed by sf_cell_coord() in kernels/common/sf_morton.h, the same
 /// code on host and device, so both agree bit for bit.
@@ -31,8 +38,8 @@ class Octree {
              int threads = 0);
 
   const OctreeGrid& grid() const { return grid_; }
-  std::size_t num_input() const { return rank_.size(); }   ///< n given to build()
-  std::size_t num_points() const { return order_.size(); } ///< finite points indexed
+  std::size_t num_input() const { return rank_.size(); }    ///< n given to build()
+  std::size_t num_points() const { return order_.size(); }  ///< finite points indexed
   std::size_t num_cells() const { return cell_key_.size(); }
 
   // Points sorted by Morton key (stable: equal keys keep input order), structure of arrays.
@@ -70,18 +77,26 @@ class Octree {
   /// canonical order (the similarity candidates). Appends to out.
   void candidates(float x, float y, float z, int halfwidth, std::vector<std::uint32_t>& out) const;
 
-  /// The block half-width that makes a ball of radius r lie inside the block: ceil(r / cell).
+  /// The block half-width that makes a ball of radius r lie inside the block: ceil(r / cell),
+  /// r first enlarged by a tiny margin that covers float rounding of cell coordinates; 1 for
+  /// any r up to the min_cell_edge given to build().
   int halfwidth_for(float r) const;
 
  private:
+  template <class Fn>
+  void for_each_cell_in(const std::uint32_t lo[3], const std::uint32_t hi[3], const Fn& fn) const;
+
   OctreeGrid grid_;
   std::vector<float> sx_, sy_, sz_;
   std::vector<std::uint64_t> point_key_;
   std::vector<std::uint32_t> order_, rank_, point_cell_;
   std::vector<std::uint64_t> cell_key_;
   std::vector<std::uint32_t> cell_start_, cell_count_;
-  std::vector<std::uint64_t> scratch_keys_;
-  std::vector<std::uint32_t> scratch_idx_;
+  std::vector<std::uint64_t> hash_key_;            // open-addressing table: cell key, ~0 when empty
+  std::vector<std::uint32_t> hash_cell_;           // cell-table index of hash_key_
+  int hash_shift_ = 64;                            // 64 - log2(table size)
+  std::vector<OctreeSortRecord> sort_a_, sort_b_;  // build scratch, kept for cheap rebuilds
+  std::vector<std::uint32_t> scratch_;
 };
 
 /// The radius at which a ball holds k points on average (self included), from a fixed-seed
