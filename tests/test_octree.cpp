@@ -457,3 +457,33 @@ TEST(OctreeEstimate, SpacingIsTheMeanNearestNeighbourDistance) {
   const float got = simfilter::estimate_spacing(p.x.data(), p.y.data(), p.z.data(), p.size());
   EXPECT_NEAR(got, want, 1e-6 * want) << "seed " << seed;
 }
+
+TEST(OctreeSort, RecordsSortStablyForEveryKeyWidthAndSkew) {
+  using simfilter::OctreeSortRecord;
+  const std::uint32_t seed = 2024;
+  std::mt19937_64 rng(seed);
+  for (int bits : {3, 12, 13, 21, 24, 30, 36, 63})
+    for (int skew = 0; skew < 3; ++skew)
+      for (int workers : {1, 2}) {
+        const std::size_t n = 40000;
+        std::vector<OctreeSortRecord> a(n), b(n);
+        const std::uint64_t mask = (std::uint64_t{1} << bits) - 1u;
+        for (std::size_t i = 0; i < n; ++i) {
+          std::uint64_t k = rng() & mask;
+          if (skew == 1) k &= 0xfffu;       // every key in the lowest top-level bucket
+          if (skew == 2) k &= mask ^ 0x7u;  // many duplicates
+          a[i] = {k, static_cast<std::uint32_t>(i), static_cast<float>(i), 0.f, 0.f};
+        }
+        std::vector<OctreeSortRecord> want = a;
+        std::stable_sort(
+            want.begin(), want.end(),
+            [](const OctreeSortRecord& p, const OctreeSortRecord& q) { return p.key < q.key; });
+        simfilter::octree_detail::sort_records(a.data(), b.data(), n, bits, workers);
+        for (std::size_t i = 0; i < n; ++i) {
+          ASSERT_EQ(b[i].key, want[i].key)
+              << "bits " << bits << " skew " << skew << " at " << i << " seed " << seed;
+          ASSERT_EQ(b[i].index, want[i].index) << "bits " << bits << " skew " << skew;
+          ASSERT_EQ(b[i].x, want[i].x);
+        }
+      }
+}

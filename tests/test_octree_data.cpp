@@ -4,6 +4,7 @@
 #include <cstring>
 #include <fstream>
 #include <simfilter/cloud.hpp>
+#include <simfilter/io.hpp>
 #include <simfilter/octree.hpp>
 #include <sstream>
 
@@ -15,37 +16,7 @@ using simfilter::Octree;
 
 namespace {
 
-// Minimal local readers (x, y, z only) for the three layouts used here, so this test does not
-// depend on the I/O module: XYZ text, ASCII PLY with x y z first, LAS 1.x point records.
-bool load_xyz(const std::string& path, std::vector<double> a[3]) {
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    std::istringstream s(line);
-    double v[3];
-    if (s >> v[0] >> v[1] >> v[2])
-      for (int k = 0; k < 3; ++k) a[k].push_back(v[k]);
-  }
-  return !a[0].empty();
-}
-
-bool load_ascii_ply(const std::string& path, std::vector<double> a[3]) {
-  std::ifstream in(path);
-  std::string line;
-  std::size_t count = 0;
-  while (std::getline(in, line)) {
-    if (line.rfind("element vertex ", 0) == 0) count = std::stoul(line.substr(15));
-    if (line.rfind("end_header", 0) == 0) break;
-  }
-  for (std::size_t i = 0; i < count && std::getline(in, line); ++i) {
-    std::istringstream s(line);
-    double v[3];
-    if (!(s >> v[0] >> v[1] >> v[2])) return false;
-    for (int k = 0; k < 3; ++k) a[k].push_back(v[k]);
-  }
-  return count > 0 && a[0].size() == count;
-}
-
+// Minimal LAS 1.x reader (x, y, z of each point record), used until the library reads LAS.
 bool load_las(const std::string& path, std::vector<double> a[3]) {
   std::ifstream in(path, std::ios::binary);
   std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -73,17 +44,18 @@ bool load_las(const std::string& path, std::vector<double> a[3]) {
 // Loads a data file as the pipeline holds it: float32 relative to the box centre.
 bool load(const std::string& rel, Points* p) {
   const std::string path = simfilter_test::data_file(rel);
-  std::vector<double> a[3];
-  bool ok = false;
-  if (rel.size() > 4 && rel.substr(rel.size() - 4) == ".xyz") ok = load_xyz(path, a);
-  if (rel.size() > 4 && rel.substr(rel.size() - 4) == ".ply") ok = load_ascii_ply(path, a);
-  if (rel.size() > 4 && rel.substr(rel.size() - 4) == ".las") ok = load_las(path, a);
-  if (!ok) return false;
-  const simfilter::PointCloud c = simfilter::make_cloud(a[0], a[1], a[2]);
+  simfilter::PointCloud c;
+  if (rel.size() > 4 && rel.substr(rel.size() - 4) == ".las") {
+    std::vector<double> a[3];
+    if (!load_las(path, a)) return false;
+    c = simfilter::make_cloud(a[0], a[1], a[2]);
+  } else {
+    c = simfilter::read_cloud(path);
+  }
   p->x = c.x;
   p->y = c.y;
   p->z = c.z;
-  return true;
+  return c.size() > 0;
 }
 
 class OctreeRealData : public ::testing::TestWithParam<std::string> {};

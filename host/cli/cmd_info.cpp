@@ -6,6 +6,7 @@
 #include <random>
 #include <simfilter/error.hpp>
 #include <simfilter/io.hpp>
+#include <simfilter/octree.hpp>
 
 #include "cli/commands.hpp"
 #include "io/formats.hpp"
@@ -205,6 +206,16 @@ Summary info_summary(const std::string& path, const PointCloud& c, std::size_t s
   const auto sp = spacing_estimate(c, sample);
   s.add("spacing_mean", "spacing (mean nearest-neighbour, sampled)", sp.first, "units");
   s.add("spacing_median", "spacing (median nearest-neighbour, sampled)", sp.second, "units");
+  // The automatic scale (k = 30, the filter's default) and the octree built for it.
+  const float r30 = estimate_radius(c.x.data(), c.y.data(), c.z.data(), c.size(), 30);
+  Octree oct;
+  oct.build(c.x.data(), c.y.data(), c.z.data(), c.size(), r30);
+  std::uint32_t largest = 0;
+  for (const std::uint32_t n : oct.cell_count()) largest = std::max(largest, n);
+  s.add("radius_k30", "radius (k = 30, estimated)", static_cast<double>(r30), "units");
+  s.add("octree_level", "octree level", static_cast<std::uint64_t>(oct.grid().level));
+  s.add("octree_cells", "octree cells (non-empty)", static_cast<std::uint64_t>(oct.num_cells()));
+  s.add("octree_largest_cell", "octree largest cell (points)", static_cast<std::uint64_t>(largest));
   add_extras(s, c);
   if (!c.meta.comments.empty())
     s.add("comments", "comments", static_cast<std::uint64_t>(c.meta.comments.size()));
