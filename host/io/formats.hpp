@@ -104,6 +104,7 @@ struct LasExtras : FormatExtras {
   double offset[3] = {0.0, 0.0, 0.0};
   std::uint64_t points = 0;
   std::vector<std::string> extra_names;  ///< attributes holding the extra bytes, in order
+  std::vector<ScalarType> extra_types;   ///< their types in the file
 };
 
 PointCloud read_las(const FileBuffer& f);

@@ -333,6 +333,18 @@ double output_coord(const PointCloud& c, std::size_t i, int axis) {
   return c.origin[axis] + static_cast<double>(p[i]);
 }
 
+bool positions_unchanged(const PointCloud& c) {
+  if (!c.source || c.source->x.size() != c.size() || c.source->y.size() != c.size() ||
+      c.source->z.size() != c.size())
+    return false;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (!same_float(static_cast<float>(c.source->x[i] - c.origin[0]), c.x[i]) ||
+        !same_float(static_cast<float>(c.source->y[i] - c.origin[1]), c.y[i]) ||
+        !same_float(static_cast<float>(c.source->z[i] - c.origin[2]), c.z[i]))
+      return false;
+  return true;
+}
+
 void output_coords(const PointCloud& c, std::vector<double>& xs, std::vector<double>& ys,
                    std::vector<double>& zs) {
   const std::size_t n = c.size();

@@ -115,6 +115,8 @@ void set_positions(PointCloud& c, std::vector<double>&& xs, std::vector<double>&
 /// Coordinate of point i to write: the exact source value when the float position is
 /// unchanged (bitwise, NaN equal to NaN), else origin + float position.
 double output_coord(const PointCloud& c, std::size_t i, int axis);
+/// True when every point still has its source coordinates (nothing moved, nothing added).
+bool positions_unchanged(const PointCloud& c);
 /// All three axes of every point, as output_coord gives them.
 void output_coords(const PointCloud& c, std::vector<double>& xs, std::vector<double>& ys,
                    std::vector<double>& zs);
