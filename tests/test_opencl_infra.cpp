@@ -155,3 +155,25 @@ TEST(OpenCLInfra, BuildFailureCarriesTheLog) {
 }
 
 }  // namespace
+
+namespace {
+
+// Each kernel file compiles on its own with the defaults of every tunable.
+TEST(OpenCLInfra, EveryKernelFileBuildsWithDefaults) {
+  REQUIRE_OPENCL();
+  Context ctx(select_device());
+  int files = 0;
+  for (const auto& p : embedded_paths()) {
+    if (p.size() < 3 || p.compare(p.size() - 3, 3, ".cl") != 0) continue;
+    ++files;
+    try {
+      ctx.program(p, "-cl-fp32-correctly-rounded-divide-sqrt");
+    } catch (const BuildError& e) {
+      ADD_FAILURE() << e.what();
+    }
+  }
+  EXPECT_GE(files, 6);
+  EXPECT_EQ(ctx.builds(), files);
+}
+
+}  // namespace

@@ -1,0 +1,414 @@
+// opencl_backend.cpp: host side of the OpenCL stages: uploads the octree as plain arrays, splits
+// the cloud into batches that fit the device's allocation limit, dispatches one work-item per
+// point in sorted order, and collects event-profiled kernel times.
+#include "opencl/opencl_backend.hpp"
+
+#include <algorithm>
+#include <limits>
+
+#include "common/sf_morton.h"
+#include "opencl/context.hpp"
+
+namespace simfilter::pipeline {
+
+namespace {
+
+using ocl::Buffer;
+using ocl::Kernel;
+
+// The octree's grid and cell table on the device (SF_TREE_ARGS of kernels/common/sf_block.h).
+struct TreeBuffers {
+  OctreeGrid grid;
+  Buffer<cl_ulong> keys;
+  Buffer<cl_uint> start, count;
+  cl_uint cells = 0;
+};
+
+// Sets kernel arguments in order; the tree expands to its nine SF_TREE_ARGS.
+class Args {
+ public:
+  explicit Args(Kernel& k) : k_(k) {}
+  template <class T>
+  Args& operator<<(const T& v) {
+    k_.arg(i_++, v);
+    return *this;
+  }
+  Args& operator<<(const TreeBuffers& t) {
+    *this << t.grid.min[0] << t.grid.min[1] << t.grid.min[2] << t.grid.inv_cell
+          << static_cast<cl_uint>(t.grid.dim) << t.keys << t.start << t.count << t.cells;
+    return *this;
+  }
+
+ private:
+  Kernel& k_;
+  cl_uint i_ = 0;
+};
+
+// Output points [first, first + count) read their neighbours from the window [base, base + span)
+// of every neighbour-indexed buffer.
+struct Batch {
+  std::uint32_t first = 0, count = 0, base = 0, span = 0;
+};
+
+class OpenCLBackend final : public StageBackend {
+ public:
+  OpenCLBackend(std::shared_ptr<ocl::Context> ctx, const OpenCLTuning& tuning)
+      : ctx_(std::move(ctx)), tuning_(tuning) {
+    const std::size_t dev_max = std::max<std::size_t>(1, ctx_->device().max_work_group);
+    local_ =
+        std::min<std::size_t>(static_cast<std::size_t>(std::max(1, tuning.work_group)), dev_max);
+    max_alloc_ = tuning.max_alloc ? tuning.max_alloc : ctx_->device().max_alloc;
+  }
+
+  std::string name() const override { return "opencl"; }
+  std::string device() const override { return ctx_->device().name; }
+  double take_device_seconds() override { return std::exchange(device_seconds_, 0.0); }
+
+  void mcm_step(const Octree& tree, const StageParams& p, Buffers& b) override {
+    const std::size_t n = tree.num_points();
+    if (n == 0) return;
+    const TreeBuffers t = upload_tree(tree);
+    const int hw = tree.halfwidth_for(p.radius);
+    const float r2 = p.radius * p.radius;
+    const auto &X = tree.sorted_x(), &Y = tree.sorted_y(), &Z = tree.sorted_z();
+    std::vector<float> weights;
+    if (p.mcm_inverse_density) {
+      weights.resize(n);
+      for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
+        auto x = window(X, bt), y = window(Y, bt), z = window(Z, bt);
+        auto w = ctx_->buffer<float>(bt.count, CL_MEM_WRITE_ONLY);
+        Kernel k = kernel("mcm.cl", "", "ball_weights");
+        Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << w;
+        launch(k, bt.count);
+        fetch(w, weights.data() + bt.first, bt.count);
+      }
+    }
+    const cl_int weighted = p.mcm_inverse_density ? 1 : 0;
+    for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
+      auto x = window(X, bt), y = window(Y, bt), z = window(Z, bt);
+      auto w = weighted ? window(weights, bt) : ctx_->buffer<float>(1);
+      auto sx = out<float>(bt), sy = out<float>(bt), sz = out<float>(bt);
+      auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
+      Kernel k = kernel("mcm.cl", "", "mcm_step");
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << weighted << w
+              << sx << sy << sz << fl;
+      launch(k, bt.count);
+      fetch(sx, b.sx.data() + bt.first, bt.count);
+      fetch(sy, b.sy.data() + bt.first, bt.count);
+      fetch(sz, b.sz.data() + bt.first, bt.count);
+      fetch(fl, b.flags.data() + bt.first, bt.count);
+    }
+  }
+
+  void normals(const Octree& tree, const StageParams& p, Buffers& b) override {
+    const std::size_t n = tree.num_points();
+    if (n == 0) return;
+    const TreeBuffers t = upload_tree(tree);
+    const int hw = tree.halfwidth_for(p.radius);
+    const float r2 = p.radius * p.radius;
+    const cl_int mode = p.orientation == NormalOrientation::TowardsViewpoint ? 1
+                        : p.orientation == NormalOrientation::InputNormals   ? 2
+                                                                             : 0;
+    const bool input = mode == 2;
+    if (input && (b.inx.size() < n || b.iny.size() < n || b.inz.size() < n))
+      throw ComputeError("normals: input-normal orientation without input normals");
+    for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
+      auto x = window(tree.sorted_x(), bt), y = window(tree.sorted_y(), bt),
+           z = window(tree.sorted_z(), bt);
+      auto inx = input ? batch_in(b.inx, bt) : ctx_->buffer<float>(1);
+      auto iny = input ? batch_in(b.iny, bt) : ctx_->buffer<float>(1);
+      auto inz = input ? batch_in(b.inz, bt) : ctx_->buffer<float>(1);
+      auto nx = out<float>(bt), ny = out<float>(bt), nz = out<float>(bt);
+      auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
+      Kernel k = kernel("normals.cl", "", "normals");
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << mode
+              << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny << inz
+              << nx << ny << nz << fl;
+      launch(k, bt.count);
+      fetch(nx, b.nx.data() + bt.first, bt.count);
+      fetch(ny, b.ny.data() + bt.first, bt.count);
+      fetch(nz, b.nz.data() + bt.first, bt.count);
+      fetch(fl, b.flags.data() + bt.first, bt.count);
+    }
+  }
+
+  void frames(const Octree& tree, const StageParams& p, Buffers& b) override {
+    const std::size_t n = tree.num_points();
+    if (n == 0) return;
+    const TreeBuffers t = upload_tree(tree);
+    const int hw = tree.halfwidth_for(p.radius);
+    const float r2 = p.radius * p.radius;
+    // Flags are read for neighbours and written for the batch: keep the input intact.
+    const std::vector<std::uint8_t> flags_in = b.flags;
+    for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
+      auto x = window(tree.sorted_x(), bt), y = window(tree.sorted_y(), bt),
+           z = window(tree.sorted_z(), bt);
+      auto nx = window(b.nx, bt), ny = window(b.ny, bt), nz = window(b.nz, bt);
+      auto fin = window(flags_in, bt);
+      auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
+      auto fout = out<std::uint8_t>(bt);
+      Kernel k = kernel("frames.cl", "", "frames");
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << p.frame_gap
+              << nx << ny << nz << fin << tx << ty << tz << fout;
+      launch(k, bt.count);
+      fetch(tx, b.t1x.data() + bt.first, bt.count);
+      fetch(ty, b.t1y.data() + bt.first, bt.count);
+      fetch(tz, b.t1z.data() + bt.first, bt.count);
+      fetch(fout, b.flags.data() + bt.first, bt.count);
+    }
+  }
+
+  void descriptors(const Octree& tree, const StageParams& p, Buffers& b) override {
+    const std::size_t n = tree.num_points();
+    if (n == 0) return;
+    if (p.grid < 2 || p.grid > kMaxGrid) throw ComputeError("descriptors: grid out of range");
+    const TreeBuffers t = upload_tree(tree);
+    const int hw = tree.halfwidth_for(p.radius);
+    const float r = p.radius, r2 = r * r;
+    // The reference's constants, computed the same way.
+    const float spacing = 2.0f * r / static_cast<float>(p.grid);
+    const float width = p.rbf_width * spacing;
+    const float inv2s2 = 1.0f / (2.0f * width * width);
+    const cl_int value = p.descriptor_value == DescriptorValue::HeightOfV ? 0 : 1;
+    const bool rbf = p.interpolation == Interpolation::RbfSolve;
+    const cl_int samples = std::min(p.rbf_samples, kMaxRbfSamples);
+    const std::string opts = "-DGRID=" + std::to_string(p.grid) +
+                             " -DRBF_SOLVE=" + (rbf ? "1" : "0") +
+                             " -DMAX_RBF_SAMPLES=" + std::to_string(kMaxRbfSamples);
+    const std::size_t gg = static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid);
+    b.desc.resize(n * gg);
+    for (const Batch& bt : plan(tree, hw, sizeof(float), gg * sizeof(float))) {
+      auto x = window(tree.sorted_x(), bt), y = window(tree.sorted_y(), bt),
+           z = window(tree.sorted_z(), bt);
+      auto vx = window(b.vx, bt), vy = window(b.vy, bt), vz = window(b.vz, bt);
+      const bool graph = value == 1;
+      auto px = graph ? window(b.px, bt) : ctx_->buffer<float>(1);
+      auto py = graph ? window(b.py, bt) : ctx_->buffer<float>(1);
+      auto pz = graph ? window(b.pz, bt) : ctx_->buffer<float>(1);
+      auto nx = window(b.nx, bt), ny = window(b.ny, bt), nz = window(b.nz, bt);
+      auto tix = window(b.t1x, bt), tiy = window(b.t1y, bt), tiz = window(b.t1z, bt);
+      auto fl = window(b.flags, bt);
+      auto desc = ctx_->buffer<float>(bt.count * gg, CL_MEM_WRITE_ONLY);
+      auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
+      Kernel k = kernel("descriptors.cl", opts, "descriptors");
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r << r2 << hw << spacing
+              << inv2s2 << value << samples << p.rbf_ridge << vx << vy << vz << px << py << pz << nx
+              << ny << nz << tix << tiy << tiz << fl << desc << tx << ty << tz;
+      launch(k, bt.count);
+      fetch(desc, b.desc.data() + static_cast<std::size_t>(bt.first) * gg, bt.count * gg);
+      fetch(tx, b.t1x.data() + bt.first, bt.count);
+      fetch(ty, b.t1y.data() + bt.first, bt.count);
+      fetch(tz, b.t1z.data() + bt.first, bt.count);
+    }
+  }
+
+  void similarity(const Octree& tree, const StageParams& p, Buffers& b) override {
+    const std::size_t n = tree.num_points();
+    if (n == 0) return;
+    const TreeBuffers t = upload_tree(tree);
+    const std::size_t gg = static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid);
+    if (b.desc.size() < n * gg) throw ComputeError("similarity: descriptors missing");
+    const float inv_s2 = 1.0f / (p.sigma * p.sigma);
+    const std::string opts = "-DGRID=" + std::to_string(p.grid);
+    const cl_int search = p.search;
+    for (const Batch& bt : plan(tree, search, gg * sizeof(float), sizeof(float))) {
+      auto sx = window(tree.sorted_x(), bt), sy = window(tree.sorted_y(), bt),
+           sz = window(tree.sorted_z(), bt);
+      auto vx = window(b.vx, bt), vy = window(b.vy, bt), vz = window(b.vz, bt);
+      auto nx = window(b.nx, bt), ny = window(b.ny, bt), nz = window(b.nz, bt);
+      auto tx = window(b.t1x, bt), ty = window(b.t1y, bt), tz = window(b.t1z, bt);
+      auto px = window(b.px, bt), py = window(b.py, bt), pz = window(b.pz, bt);
+      auto fl = window(b.flags, bt);
+      auto desc = ctx_->buffer<float>(static_cast<std::size_t>(bt.span) * gg, CL_MEM_READ_ONLY,
+                                      b.desc.data() + static_cast<std::size_t>(bt.base) * gg);
+      // Heights in each point's own frame, once per window point.
+      auto hx = ctx_->buffer<float>(bt.span), hy = ctx_->buffer<float>(bt.span),
+           hz = ctx_->buffer<float>(bt.span);
+      Kernel kh = kernel("similarity.cl", opts, "local_heights");
+      Args(kh) << bt.span << vx << vy << vz << nx << ny << nz << tx << ty << tz << hx << hy << hz;
+      launch(kh, bt.span);
+      auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt), ws = out<float>(bt);
+      auto nc = out<cl_uint>(bt);
+      Kernel k = kernel("similarity.cl", opts, "similarity");
+      Args(k) << bt.first << bt.count << bt.base << sx << sy << sz << t << search << inv_s2 << desc
+              << hx << hy << hz << fl << px << py << pz << nx << ny << nz << tx << ty << tz << ox
+              << oy << oz << ws << nc;
+      launch(k, bt.count);
+      fetch(ox, b.ox.data() + bt.first, bt.count);
+      fetch(oy, b.oy.data() + bt.first, bt.count);
+      fetch(oz, b.oz.data() + bt.first, bt.count);
+      fetch(ws, b.wsum.data() + bt.first, bt.count);
+      fetch(nc, b.ncand.data() + bt.first, bt.count);
+    }
+  }
+
+  void bilateral_step(const Octree& tree, const StageParams& p, Buffers& b) override {
+    const std::size_t n = tree.num_points();
+    if (n == 0) return;
+    const TreeBuffers t = upload_tree(tree);
+    const int hw = tree.halfwidth_for(p.radius);
+    const float r2 = p.radius * p.radius;
+    const float inv2d = 1.0f / (2.0f * p.sigma_d * p.sigma_d);
+    const float inv2n = 1.0f / (2.0f * p.sigma_n * p.sigma_n);
+    for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
+      auto x = window(tree.sorted_x(), bt), y = window(tree.sorted_y(), bt),
+           z = window(tree.sorted_z(), bt);
+      auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt);
+      auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
+      Kernel k = kernel("bilateral.cl", "", "bilateral_step");
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << inv2d << inv2n
+              << ox << oy << oz << fl;
+      launch(k, bt.count);
+      fetch(ox, b.ox.data() + bt.first, bt.count);
+      fetch(oy, b.oy.data() + bt.first, bt.count);
+      fetch(oz, b.oz.data() + bt.first, bt.count);
+      fetch(fl, b.flags.data() + bt.first, bt.count);
+    }
+  }
+
+ private:
+  // Build options shared by every program: the work-group size and correctly rounded / and
+  // sqrt, so that the device rounds as the host does (no -cl-fast-relaxed-math).
+  Kernel kernel(const char* file, const std::string& extra, const char* name) {
+    const std::string opts =
+        "-cl-fp32-correctly-rounded-divide-sqrt -DWG_SIZE=" + std::to_string(local_) +
+        (extra.empty() ? "" : " " + extra);
+    return ctx_->kernel(file, opts, name);
+  }
+
+  void launch(const Kernel& k, std::size_t count) {
+    device_seconds_ += ctx_->run(k, count, local_);
+  }
+
+  TreeBuffers upload_tree(const Octree& tree) const {
+    TreeBuffers t;
+    t.grid = tree.grid();
+    t.cells = static_cast<cl_uint>(tree.num_cells());
+    if (tree.num_cells() * sizeof(cl_ulong) > max_alloc_)
+      throw ComputeError("OpenCL: the octree's cell table exceeds the device's largest buffer");
+    t.keys = ctx_->upload(tree.cell_keys());
+    t.start = ctx_->upload(tree.cell_start());
+    t.count = ctx_->upload(tree.cell_count());
+    return t;
+  }
+
+  // Neighbour-indexed input: elements [base, base + span) of v.
+  template <class T>
+  Buffer<T> window(const std::vector<T>& v, const Batch& bt) const {
+    if (v.size() < static_cast<std::size_t>(bt.base) + bt.span)
+      throw ComputeError("OpenCL backend: an input buffer is shorter than the cloud");
+    return ctx_->buffer<T>(bt.span, CL_MEM_READ_ONLY, v.data() + bt.base);
+  }
+  // Batch-indexed input (or input/output): elements [first, first + count) of v.
+  template <class T>
+  Buffer<T> batch_in(const std::vector<T>& v, const Batch& bt,
+                     cl_mem_flags flags = CL_MEM_READ_ONLY) const {
+    if (v.size() < static_cast<std::size_t>(bt.first) + bt.count)
+      throw ComputeError("OpenCL backend: an input buffer is shorter than the cloud");
+    return ctx_->buffer<T>(bt.count, flags, v.data() + bt.first);
+  }
+  template <class T>
+  Buffer<T> out(const Batch& bt) const {
+    return ctx_->buffer<T>(bt.count, CL_MEM_WRITE_ONLY);
+  }
+  template <class T>
+  void fetch(const Buffer<T>& buf, T* dst, std::size_t count) const {
+    if (count) ocl::read_buffer(ctx_->queue(), buf.get(), 0, count * sizeof(T), dst);
+  }
+
+  // Batches of whole cells such that no window buffer exceeds max_alloc_ bytes (window_elem
+  // bytes per neighbour point) and no output buffer does (out_elem bytes per output point). The
+  // window of a batch spans the slots of every cell of the blocks (half-width hw) around its
+  // cells: Morton order keeps it short for most batches.
+  std::vector<Batch> plan(const Octree& tree, int hw, std::size_t window_elem,
+                          std::size_t out_elem) const {
+    const std::size_t n = tree.num_points();
+    const std::uint64_t cap_window = max_alloc_ / window_elem;
+    const std::uint64_t cap_out = max_alloc_ / out_elem;
+    if (n <= cap_window && n <= cap_out) {
+      Batch all;
+      all.count = all.span = static_cast<std::uint32_t>(n);
+      return {all};
+    }
+    const auto& keys = tree.cell_keys();
+    const auto& start = tree.cell_start();
+    const auto& count = tree.cell_count();
+    const std::size_t cells = keys.size();
+    const long long top = static_cast<long long>(tree.grid().dim) - 1;
+    std::vector<Batch> out;
+    Batch cur;
+    std::uint32_t lo = 0, hi = 0;
+    bool open = false;
+    for (std::size_t c = 0; c < cells; ++c) {
+      // Slot range of the block around cell c.
+      const long long cx = sf_morton_decode_x(keys[c]), cy = sf_morton_decode_y(keys[c]),
+                      cz = sf_morton_decode_z(keys[c]);
+      std::uint32_t clo = start[c], chi = start[c] + count[c];
+      for (long long z = std::max(0LL, cz - hw); z <= std::min(top, cz + hw); ++z)
+        for (long long y = std::max(0LL, cy - hw); y <= std::min(top, cy + hw); ++y)
+          for (long long x = std::max(0LL, cx - hw); x <= std::min(top, cx + hw); ++x) {
+            const std::uint32_t ci = tree.find_cell(sf_morton_encode(
+                static_cast<sf_uint>(x), static_cast<sf_uint>(y), static_cast<sf_uint>(z)));
+            if (ci == Octree::kNone) continue;
+            clo = std::min(clo, start[ci]);
+            chi = std::max(chi, start[ci] + count[ci]);
+          }
+      if (chi - clo > cap_window || count[c] > cap_out)
+        throw ComputeError(
+            "OpenCL: one cell's neighbourhood exceeds the device's largest buffer (" +
+            std::to_string(max_alloc_) + " bytes)");
+      if (open) {
+        const std::uint32_t nlo = std::min(lo, clo), nhi = std::max(hi, chi);
+        if (nhi - nlo <= cap_window && cur.count + count[c] <= cap_out) {
+          lo = nlo;
+          hi = nhi;
+          cur.count += count[c];
+          continue;
+        }
+        cur.base = lo;
+        cur.span = hi - lo;
+        out.push_back(cur);
+      }
+      cur = Batch();
+      cur.first = start[c];
+      cur.count = count[c];
+      lo = clo;
+      hi = chi;
+      open = true;
+    }
+    if (open) {
+      cur.base = lo;
+      cur.span = hi - lo;
+      out.push_back(cur);
+    }
+    return out;
+  }
+
+  std::shared_ptr<ocl::Context> ctx_;
+  OpenCLTuning tuning_;
+  std::size_t local_ = 64;
+  std::uint64_t max_alloc_ = 0;
+  double device_seconds_ = 0.0;
+};
+
+}  // namespace
+
+bool opencl_available() {
+  try {
+    return !ocl::list_devices().empty();
+  } catch (...) {
+    return false;
+  }
+}
+
+std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device) {
+  return make_opencl_backend(ocl::Context::create(device));
+}
+
+std::unique_ptr<StageBackend> make_opencl_backend(std::shared_ptr<ocl::Context> context,
+                                                  const OpenCLTuning& tuning) {
+  if (!context) throw ComputeError("OpenCL backend: no context");
+  return std::make_unique<OpenCLBackend>(std::move(context), tuning);
+}
+
+}  // namespace simfilter::pipeline

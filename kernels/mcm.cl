@@ -1,0 +1,92 @@
+/* mcm.cl: one mean-curvature-motion step: each point projected on the regression plane of its
+ * ball (ALGORITHM.md section 2), and the ball counts used by the inverse-density weights. */
+#pragma OPENCL FP_CONTRACT OFF
+#include "common/sf_morton.h"
+#include "common/sf_geom.h"
+#include "common/sf_block.h"
+
+#ifndef WG_SIZE
+#define WG_SIZE 64
+#endif
+
+/* One work-item per point of [first, first + count) in sorted order. Neighbour slot s is read
+ * at s - base (the window of the batch). Output index i - first. */
+/* Inverse-density weight 1 / |B(p)| of every point, for the weighted MCM variant. */
+__kernel void ball_weights(uint first, uint count, uint base, __global const float *px,
+                         __global const float *py, __global const float *pz, SF_TREE_ARGS,
+                         float r2, int hw, __global float *out_w) {
+  uint g = get_global_id(0);
+  if (g >= count) return;
+  uint i = first + g;
+  float x = px[i - base], y = py[i - base], z = pz[i - base];
+  sf_block blk = sf_block_around(x, y, z, hw, grid_min_x, grid_min_y, grid_min_z, grid_inv_cell,
+                                 grid_dim);
+  uint k = 0;
+  SF_FOR_CELLS(blk, s0, s1) {
+    for (uint s = s0; s < s1; ++s)
+      if (sf_dist2(x, y, z, px[s - base], py[s - base], pz[s - base]) <= r2) ++k;
+  }
+  out_w[g] = 1.0f / (float)k;
+}
+
+/* ball_w: the weights of ball_weights, read only when weighted != 0 (any buffer otherwise). */
+__kernel void mcm_step(uint first, uint count, uint base, __global const float *px,
+                       __global const float *py, __global const float *pz, SF_TREE_ARGS, float r2,
+                       int hw, int weighted, __global const float *ball_w, __global float *sx,
+                       __global float *sy, __global float *sz, __global uchar *flags) {
+  uint g = get_global_id(0);
+  if (g >= count) return;
+  uint i = first + g;
+  float x = px[i - base], y = py[i - base], z = pz[i - base];
+  sf_vec3 p = sf_v3(x, y, z);
+  sf_block blk = sf_block_around(x, y, z, hw, grid_min_x, grid_min_y, grid_min_z, grid_inv_cell,
+                                 grid_dim);
+  uint k = 0;
+  float wsum = 0.0f;
+  sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
+  SF_FOR_CELLS(blk, s0, s1) {
+    for (uint s = s0; s < s1; ++s) {
+      sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
+      if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
+        ++k;
+        sf_vec3 d = sf_sub(q, p);
+        if (weighted) {
+          float w = ball_w[s - base];
+          wsum = wsum + w;
+          sum = sf_add(sum, sf_scale(d, w));
+        } else {
+          sum = sf_add(sum, d);
+        }
+      }
+    }
+  }
+  if (k < SF_MIN_BALL) {
+    sx[g] = x;
+    sy[g] = y;
+    sz[g] = z;
+    flags[g] = (uchar)(flags[g] | SF_FLAG_ISOLATED_MCM);
+    return;
+  }
+  float inv = weighted ? 1.0f / wsum : 1.0f / (float)k;
+  sf_vec3 m = sf_scale(sum, inv);
+  sf_sym3 M = sf_sym3_zero();
+  SF_FOR_CELLS(blk, s0, s1) {
+    for (uint s = s0; s < s1; ++s) {
+      sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
+      if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
+        sf_vec3 e = sf_sub(sf_sub(q, p), m);
+        if (weighted)
+          M = sf_sym3_add_outer_w(M, e, ball_w[s - base]);
+        else
+          M = sf_sym3_add_outer(M, e);
+      }
+    }
+  }
+  M = sf_sym3_scale(M, inv);
+  sf_eig3 eg = sf_eig_sym3(M);
+  sf_vec3 n = eg.vec[0];
+  sf_vec3 o = sf_add(p, sf_scale(n, sf_dot(m, n)));
+  sx[g] = o.x;
+  sy[g] = o.y;
+  sz[g] = o.z;
+}
