@@ -66,6 +66,9 @@ PointCloud read_xyz(const FileBuffer& f) {
       double d;
       for (auto tok : toks) numeric = numeric && parse_double(tok, d);
       if (!numeric) {
+        if (ex->header)
+          fail(f.path,
+               at_line(lc.line()) + ": not a number in '" + std::string(line.substr(0, 60)) + "'");
         if (toks.size() < 3)
           fail(f.path, at_line(lc.line()) +
                            ": expected at least 3 numeric columns (x y z), found '" +
@@ -78,6 +81,7 @@ PointCloud read_xyz(const FileBuffer& f) {
         ex->header = true;
         for (auto tok : toks) ex->columns.push_back(unquote(tok));
         ncols = toks.size();
+        first = true;  // the next line sets the columns up
         continue;
       }
       if (toks.size() < 3)
@@ -145,7 +149,11 @@ void write_xyz(const std::string& path, const PointCloud& c, WriteReport& rep) {
   for (char& ch : ext) ch = static_cast<char>(ch >= 'A' && ch <= 'Z' ? ch + 32 : ch);
   const bool csv = ext == ".csv";
   const char sep = csv ? ',' : (ex ? ex->separator : ' ');
-  const bool header = csv || (ex && ex->header);
+  // Names other than the defaults the reader would give need a line of column names.
+  bool custom = false;
+  for (std::size_t k = 0; k < c.attributes.size(); ++k)
+    custom = custom || c.attributes[k].name != column_name(k + 3, c.attributes.size() + 3);
+  const bool header = csv || (ex && ex->header) || custom;
   const bool count_line = ext == ".pts" || (ex && ex->count_line && !csv);
   report_foreign_extras(c, Format::Xyz, rep);
 
