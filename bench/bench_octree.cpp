@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <random>
 #include <simfilter/octree.hpp>
 #include <string>
@@ -19,6 +20,14 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// CPU time of the calling thread: unlike wall time, barely affected by other load on a shared
+// machine, so single-threaded ratios stay meaningful there.
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
 double median(std::vector<double> v) {
@@ -70,11 +79,14 @@ void run(std::size_t n, int reps, std::size_t queries) {
   const double est_s = seconds_since(t_est);
 
   simfilter::Octree oct;
-  std::vector<double> b1, b2, sorts;
+  std::vector<double> b1, b2, sorts, b1_cpu, sorts_cpu, qs_cpu;
+  oct.build(c.x.data(), c.y.data(), c.z.data(), n, r, 1);  // first build allocates; not timed
   for (int rep = 0; rep < reps; ++rep) {
     auto t0 = Clock::now();
+    double c0 = thread_cpu_seconds();
     oct.build(c.x.data(), c.y.data(), c.z.data(), n, r, 1);
     b1.push_back(seconds_since(t0));
+    b1_cpu.push_back(thread_cpu_seconds() - c0);
     t0 = Clock::now();
     oct.build(c.x.data(), c.y.data(), c.z.data(), n, r, 2);
     b2.push_back(seconds_since(t0));
@@ -85,8 +97,10 @@ void run(std::size_t n, int reps, std::size_t queries) {
   for (int rep = 0; rep < reps; ++rep) {
     std::memcpy(work.data(), keys.data(), n * sizeof(std::uint64_t));
     const auto t0 = Clock::now();
+    const double c0 = thread_cpu_seconds();
     std::sort(work.begin(), work.end());
     sorts.push_back(seconds_since(t0));
+    sorts_cpu.push_back(thread_cpu_seconds() - c0);
   }
   std::uint32_t largest = 0;
   for (std::uint32_t cnt : oct.cell_count()) largest = std::max(largest, cnt);
@@ -100,6 +114,7 @@ void run(std::size_t n, int reps, std::size_t queries) {
   for (int rep = 0; rep < std::max(1, reps / 2); ++rep) {
     found = asked = 0;
     const auto t0 = Clock::now();
+    const double c0 = thread_cpu_seconds();
     for (std::size_t s = 0; s < oct.num_points(); s += step) {
       ball.clear();
       oct.ball(oct.sorted_x()[s], oct.sorted_y()[s], oct.sorted_z()[s], r, ball);
@@ -107,19 +122,26 @@ void run(std::size_t n, int reps, std::size_t queries) {
       ++asked;
     }
     qs.push_back(seconds_since(t0));
+    qs_cpu.push_back(thread_cpu_seconds() - c0);
   }
   const double m1 = median(b1), m2 = median(b2), ms = median(sorts), mq = median(qs);
+  const double c1 = median(b1_cpu), cs = median(sorts_cpu), cq = median(qs_cpu);
+  const double per = 1e9 / static_cast<double>(n);
+  std::printf("n=%zu seed=%u r=%.5g level=%d cells=%zu largest_cell=%u (estimate_radius %.3f s)\n",
+              n, seed, static_cast<double>(r), oct.grid().level, oct.num_cells(), largest, est_s);
+  std::printf("  %-26s %9s %10s   %9s %10s\n", "", "wall ms", "ns/point", "cpu ms", "ns/point");
+  std::printf("  %-26s %9.2f %10.2f   %9.2f %10.2f\n", "build, 1 thread", m1 * 1e3, m1 * per,
+              c1 * 1e3, c1 * per);
+  std::printf("  %-26s %9.2f %10.2f\n", "build, 2 threads", m2 * 1e3, m2 * per);
+  std::printf("  %-26s %9.2f %10.2f   %9.2f %10.2f\n", "std::sort of the keys", ms * 1e3, ms * per,
+              cs * 1e3, cs * per);
+  std::printf("  build / std::sort: %.2f (2 threads, wall), %.2f (1 thread, cpu)\n", m2 / ms,
+              c1 / cs);
   std::printf(
-      "n=%zu seed=%u r=%.5g level=%d cells=%zu largest_cell=%u (estimate_radius %.3f s)\n"
-      "  build 1 thread : %8.2f ms  %6.2f ns/point\n"
-      "  build 2 threads: %8.2f ms  %6.2f ns/point\n"
-      "  std::sort keys : %8.2f ms  %6.2f ns/point   build(2 threads)/sort = %.2f\n"
-      "  ball queries   : %zu in %.2f ms: %.3f Mqueries/s, %.1f ns/query, mean %.2f points\n",
-      n, seed, static_cast<double>(r), oct.grid().level, oct.num_cells(), largest, est_s, m1 * 1e3,
-      m1 * 1e9 / static_cast<double>(n), m2 * 1e3, m2 * 1e9 / static_cast<double>(n), ms * 1e3,
-      ms * 1e9 / static_cast<double>(n), m2 / ms, asked, mq * 1e3,
-      static_cast<double>(asked) / mq * 1e-6, mq * 1e9 / static_cast<double>(asked),
-      static_cast<double>(found) / static_cast<double>(asked));
+      "  ball queries: %zu, mean %.2f points: %.1f ns/query wall (%.3f M/s), %.1f ns/query cpu\n",
+      asked, static_cast<double>(found) / static_cast<double>(asked),
+      mq * 1e9 / static_cast<double>(asked), static_cast<double>(asked) / mq * 1e-6,
+      cq * 1e9 / static_cast<double>(asked));
   std::fflush(stdout);
 }
 

@@ -65,23 +65,19 @@ void box_size(const float* x, const float* y, const float* z, std::size_t n, dou
   *diagonal = std::sqrt(*diagonal);
 }
 
-// Calls fn(d2) for the squared distance from each sample point to every indexed point of
-// the block that can hold its ball of radius r.
+// Calls fn(d2) for the squared distance from each sample point to every point of its ball of
+// radius r (any r: the ball query visits the cells its box touches).
 template <class Fn>
-void for_each_near(const Octree& oct, const float* x, const float* y, const float* z,
-                   const std::vector<std::uint32_t>& sample, float r, const Fn& fn) {
-  const int w = oct.halfwidth_for(r);
+void for_each_in_balls(const Octree& oct, const float* x, const float* y, const float* z,
+                       const std::vector<std::uint32_t>& sample, float r, const Fn& fn) {
   const auto& sx = oct.sorted_x();
   const auto& sy = oct.sorted_y();
   const auto& sz = oct.sorted_z();
-  std::vector<std::uint32_t> cells;
+  std::vector<std::uint32_t> ball;
   for (const std::uint32_t i : sample) {
-    cells.clear();
-    oct.block_cells(x[i], y[i], z[i], w, cells);
-    for (const std::uint32_t c : cells) {
-      const std::uint32_t b = oct.cell_start()[c], e = b + oct.cell_count()[c];
-      for (std::uint32_t s = b; s < e; ++s) fn(sf_dist2(x[i], y[i], z[i], sx[s], sy[s], sz[s]));
-    }
+    ball.clear();
+    oct.ball(x[i], y[i], z[i], r, ball);
+    for (const std::uint32_t s : ball) fn(sf_dist2(x[i], y[i], z[i], sx[s], sy[s], sz[s]));
   }
 }
 
@@ -117,22 +113,26 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
   const std::uint64_t target = static_cast<std::uint64_t>(k) * pick.size();
 
   // Bracket: find r whose total sample ball count is >= target but not hugely so, by doubling
-  // and halving from a surface-density guess. Rebuild the octree whenever r outgrows its cells
-  // or shrinks far below them.
+  // and halving from a surface-density guess. Queries work at any radius, so the octree is
+  // rebuilt only when r strays far from the cell edge it was built for (cost, not correctness).
   float r =
       static_cast<float>(extent * std::sqrt(static_cast<double>(k) / static_cast<double>(valid)));
   if (!(r > 0.f)) r = static_cast<float>(std::max(extent, 1.0));
   Octree oct;
   float built = -1.f, below = 0.f;
+  std::vector<std::uint32_t> ball;
   bool have_below = false;
   for (int iter = 0; iter < 256; ++iter) {
-    if (r > built || r < 0.25f * built) {
+    if (r > 4.f * built || r < 0.25f * built) {
       oct.build(x, y, z, n, r);
       built = r;
     }
     std::uint64_t total = 0;
-    const float r2 = r * r;
-    for_each_near(oct, x, y, z, pick, r, [&](float d2) { total += d2 <= r2 ? 1u : 0u; });
+    for (const std::uint32_t i : pick) {
+      ball.clear();
+      oct.ball(x[i], y[i], z[i], r, ball);
+      total += ball.size();
+    }
     if (total < target) {
       have_below = true;
       below = r;
@@ -143,16 +143,12 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
       break;
     }
   }
-  if (r > built) oct.build(x, y, z, n, r);
 
   // Exact counts for every radius up to r from the sorted squared distances, then bisection on
   // the radius: the smallest float r whose mean sample ball count reaches k.
-  const float r2 = r * r;
   std::vector<float> d2s;
   d2s.reserve(static_cast<std::size_t>(2 * target));
-  for_each_near(oct, x, y, z, pick, r, [&](float d2) {
-    if (d2 <= r2) d2s.push_back(d2);
-  });
+  for_each_in_balls(oct, x, y, z, pick, r, [&](float d2) { d2s.push_back(d2); });
   std::sort(d2s.begin(), d2s.end());
   auto reaches_k = [&](float rr) {
     const float q = rr * rr;
