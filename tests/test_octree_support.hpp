@@ -116,6 +116,17 @@ inline void expect_consistent(const simfilter::Octree& oct, const Points& p) {
     total += oct.cell_count()[c];
   }
   ASSERT_EQ(total, valid);
+  // find_cell of keys near and between the table's keys agrees with a plain binary search.
+  const auto& ck = oct.cell_keys();
+  for (std::size_t c = 0; c < ck.size(); c += 1 + ck.size() / 500) {
+    for (std::uint64_t key : {ck[c] - 1, ck[c] + 1, ck[c] + 2, ck[c] ^ 4u, ck[c] ^ 7u}) {
+      const auto it = std::lower_bound(ck.begin(), ck.end(), key);
+      const std::uint32_t want = (it != ck.end() && *it == key)
+                                     ? static_cast<std::uint32_t>(it - ck.begin())
+                                     : simfilter::Octree::kNone;
+      ASSERT_EQ(oct.find_cell(key), want) << "key " << key;
+    }
+  }
 }
 
 // Ball and candidate queries at `queries` positions equal brute force (same sets, same order).

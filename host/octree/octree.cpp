@@ -82,13 +82,6 @@ CellCoord cell_of(const OctreeGrid& g, float x, float y, float z) {
           sf_cell_coord(z, g.min[2], g.inv_cell, g.dim)};
 }
 
-// Multiplicative hash of a cell key onto a table of 2^(64 - shift) slots.
-inline std::size_t hash_slot(std::uint64_t key, int shift) {
-  return static_cast<std::size_t>((key * 0x9e3779b97f4a7c15ULL) >> shift);
-}
-
-constexpr std::uint64_t kEmptySlot = ~std::uint64_t{0};  // never a key: keys use 63 bits
-
 }  // namespace
 
 // Calls fn(cell index) for every non-empty cell of the box of cells lo..hi (inclusive), in
@@ -100,9 +93,17 @@ void Octree::for_each_cell_in(const std::uint32_t lo[3], const std::uint32_t hi[
   for (std::uint32_t cz = lo[2]; cz <= hi[2]; ++cz)
     for (std::uint32_t cy = lo[1]; cy <= hi[1]; ++cy) {
       const sf_ulong yz = sf_morton_encode(0u, cy, cz);
+      std::uint32_t prev = kNone;
       for (std::uint32_t cx = lo[0]; cx <= hi[0]; ++cx) {
-        const std::uint32_t ci = find_cell(yz | sf_morton_spread(cx));
+        const std::uint64_t key = yz | sf_morton_spread(cx);
+        // For odd cx the key is the previous one plus 1: its cell, if any, is the next entry.
+        std::uint32_t ci;
+        if ((cx & 1u) && prev != kNone)
+          ci = (prev + 1 < cell_key_.size() && cell_key_[prev + 1] == key) ? prev + 1 : kNone;
+        else
+          ci = find_cell(key);
         if (ci != kNone) fn(ci);
+        prev = ci;
       }
     }
 }
@@ -213,18 +214,19 @@ void Octree::build(const float* x, const float* y, const float* z, std::size_t n
     point_cell_[s] = static_cast<std::uint32_t>(cell_key_.size() - 1);
   }
 
-  // Hash of the cell keys (load factor <= 1/2) for constant-time neighbour lookups.
-  int bits = 1;
-  while ((std::size_t{1} << bits) < 2 * cell_key_.size()) ++bits;
-  hash_shift_ = 64 - bits;
-  hash_key_.assign(std::size_t{1} << bits, kEmptySlot);
-  hash_cell_.resize(std::size_t{1} << bits);
-  const std::size_t mask = hash_key_.size() - 1;
-  for (std::size_t c = 0; c < cell_key_.size(); ++c) {
-    std::size_t h = hash_slot(cell_key_[c], hash_shift_);
-    while (hash_key_[h] != kEmptySlot) h = (h + 1) & mask;
-    hash_key_[h] = cell_key_[c];
-    hash_cell_[h] = static_cast<std::uint32_t>(c);
+  // Directory of a coarser level: for each coarse cell, the range of the cell table inside it
+  // (the table is Morton-sorted, so that range is contiguous). The coarse level is the deepest
+  // whose dense table has at most about two entries per non-empty cell, so a lookup is one
+  // small, cache-friendly search instead of a binary search of the whole table.
+  int coarse = g.level;
+  while (coarse > 0 && (std::size_t{1} << (3 * coarse)) > 2 * cell_key_.size() + 64) --coarse;
+  coarse_shift_ = 3 * (g.level - coarse);
+  const std::size_t ncoarse = std::size_t{1} << (3 * coarse);
+  coarse_start_.resize(ncoarse + 1);
+  std::size_t ci = 0;
+  for (std::size_t c = 0; c <= ncoarse; ++c) {
+    while (ci < cell_key_.size() && (cell_key_[ci] >> coarse_shift_) < c) ++ci;
+    coarse_start_[c] = static_cast<std::uint32_t>(ci);
   }
 }
 
@@ -234,13 +236,21 @@ std::uint64_t Octree::key_of(float x, float y, float z) const {
 }
 
 std::uint32_t Octree::find_cell(std::uint64_t key) const {
-  if (hash_key_.empty()) return kNone;
-  const std::size_t mask = hash_key_.size() - 1;
-  for (std::size_t h = hash_slot(key, hash_shift_);; h = (h + 1) & mask) {
-    const std::uint64_t k = hash_key_[h];
-    if (k == key) return hash_cell_[h];
-    if (k == kEmptySlot) return kNone;
+  const std::uint64_t c = key >> coarse_shift_;
+  if (cell_key_.empty() || c + 1 >= coarse_start_.size()) return kNone;
+  const std::uint64_t* k = cell_key_.data();
+  std::uint32_t lo = coarse_start_[c], hi = coarse_start_[c + 1];
+  const std::uint32_t end = hi;
+  while (hi - lo > 8) {  // the first key >= key stays in [lo, hi]
+    const std::uint32_t mid = lo + (hi - lo) / 2;
+    if (k[mid] < key)
+      lo = mid + 1;
+    else
+      hi = mid;
   }
+  for (; lo < end; ++lo)
+    if (k[lo] >= key) return k[lo] == key ? lo : kNone;
+  return kNone;
 }
 
 void Octree::block_cells(float x, float y, float z, int halfwidth,
@@ -263,10 +273,24 @@ void Octree::ball(float x, float y, float z, float r, std::vector<std::uint32_t>
     lo[a] = sf_cell_coord(p[a] - rr, grid_.min[a], grid_.inv_cell, grid_.dim);
     hi[a] = sf_cell_coord(p[a] + rr, grid_.min[a], grid_.inv_cell, grid_.dim);
   }
+  // Local pointers (out's writes cannot alias them) and a branch-free append: every slot is
+  // written, the end advances only for points inside.
+  const float* px = sx_.data();
+  const float* py = sy_.data();
+  const float* pz = sz_.data();
+  const std::uint32_t* start = cell_start_.data();
+  const std::uint32_t* count = cell_count_.data();
   for_each_cell_in(lo, hi, [&](std::uint32_t ci) {
-    const std::uint32_t b = cell_start_[ci], e = b + cell_count_[ci];
-    for (std::uint32_t s = b; s < e; ++s)
-      if (sf_dist2(x, y, z, sx_[s], sy_[s], sz_[s]) <= r2) out.push_back(s);
+    const std::uint32_t b = start[ci], e = b + count[ci];
+    const std::size_t o = out.size();
+    out.resize(o + (e - b));
+    std::uint32_t* w = out.data() + o;
+    std::uint32_t* const w0 = w;
+    for (std::uint32_t s = b; s < e; ++s) {
+      *w = s;
+      w += sf_dist2(x, y, z, px[s], py[s], pz[s]) <= r2 ? 1 : 0;
+    }
+    out.resize(o + static_cast<std::size_t>(w - w0));
   });
 }
 

@@ -92,9 +92,8 @@ class Octree {
   std::vector<std::uint32_t> order_, rank_, point_cell_;
   std::vector<std::uint64_t> cell_key_;
   std::vector<std::uint32_t> cell_start_, cell_count_;
-  std::vector<std::uint64_t> hash_key_;            // open-addressing table: cell key, ~0 when empty
-  std::vector<std::uint32_t> hash_cell_;           // cell-table index of hash_key_
-  int hash_shift_ = 64;                            // 64 - log2(table size)
+  std::vector<std::uint32_t> coarse_start_;  // cell-table range of each cell of a coarser level
+  int coarse_shift_ = 0;                     // key bits below that coarser level
   std::vector<OctreeSortRecord> sort_a_, sort_b_;  // build scratch, kept for cheap rebuilds
   std::vector<std::uint32_t> scratch_;
 };
