@@ -9,6 +9,7 @@
 #include <string>
 
 #include "opencl/context.hpp"
+#include "opencl/device_list.hpp"
 #include "opencl/kernel_sources.hpp"
 #include "support/test_support.hpp"
 
@@ -174,6 +175,38 @@ TEST(OpenCLInfra, EveryKernelFileBuildsWithDefaults) {
   }
   EXPECT_GE(files, 6);
   EXPECT_EQ(ctx.builds(), files);
+}
+
+}  // namespace
+
+namespace {
+
+TEST(OpenCLInfra, DeviceListingFormats) {
+  EXPECT_EQ(format_devices_json({}), "{\"platforms\": [], \"selected\": null}\n");
+  DeviceInfo d;
+  d.platform = 1;
+  d.index = 2;
+  d.name = "Dev \"quoted\"";
+  d.platform_name = "Plat";
+  d.type = "gpu";
+  const std::string json = format_devices_json({d}, "1:2");
+  EXPECT_NE(json.find("\"selector\": \"1:2\""), std::string::npos) << json;
+  EXPECT_NE(json.find("Dev \\\"quoted\\\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"selected\": \"1:2\""), std::string::npos) << json;
+  EXPECT_NE(format_devices_text({d}).find("1:2  Dev"), std::string::npos);
+}
+
+TEST(OpenCLInfra, DevicesCommandListsAndSelects) {
+  REQUIRE_OPENCL();
+  const DeviceInfo first = list_devices().front();
+  std::string out;
+  ASSERT_EQ(simfilter_test::run_cli("devices", &out), 0) << out;
+  EXPECT_NE(out.find(first.name), std::string::npos) << out;
+  ASSERT_EQ(simfilter_test::run_cli("--json devices --device " + first.selector(), &out), 0);
+  EXPECT_NE(out.find("\"selected\": \"" + first.selector() + "\""), std::string::npos) << out;
+  // A selector that matches nothing is a device error: exit code 4, message names it.
+  EXPECT_EQ(simfilter_test::run_cli("devices --device no-such-device", &out), 4) << out;
+  EXPECT_NE(out.find("no-such-device"), std::string::npos) << out;
 }
 
 }  // namespace

@@ -111,6 +111,15 @@ class Stages : public ::testing::TestWithParam<std::string> {
     ASSERT_GT(data_.cloud.size(), 1000u);
     t_ = &trace_for(data_);
   }
+  // One check per stage; the tests below group them so that each test process computes its
+  // dataset's trace once (ctest runs every test in a process of its own).
+  void McmStepsMatchReference();
+  void NormalsMatchReference();
+  void FramesMatchReference();
+  void ShepardDescriptorsMatchReference();
+  void RbfSolveDescriptorsMatchReference();
+  void SimilarityMatchesReference();
+  void BilateralStepMatchesReference();
   Dataset data_;
   const PipelineTrace* t_ = nullptr;
 };
@@ -161,7 +170,7 @@ double eigvec_tolerance(double gap_rel) {
   return tol > kMaxUnitTolerance ? -1.0 : tol;
 }
 
-TEST_P(Stages, McmStepsMatchReference) {
+void Stages::McmStepsMatchReference() {
   const float r = t_->radius;
   for (std::size_t it = 0; it < t_->mcm.size(); ++it) {
     const StageOutputs& s = t_->mcm[it];
@@ -192,7 +201,7 @@ TEST_P(Stages, McmStepsMatchReference) {
   }
 }
 
-TEST_P(Stages, NormalsMatchReference) {
+void Stages::NormalsMatchReference() {
   const StageOutputs& s = t_->normals;
   const Octree& tree = t_->smooth_tree;
   Comparison c{data_.cloud.name + " normals |dn|"};
@@ -243,7 +252,7 @@ sf_eig3 normal_covariance(const Octree& tree, const Buffers& b, std::size_t k, f
   return sf_eig_sym3(sf_sym3_scale(C, inv));
 }
 
-TEST_P(Stages, FramesMatchReference) {
+void Stages::FramesMatchReference() {
   const StageOutputs& s = t_->frames;
   Comparison c{data_.cloud.name + " frames |dt1|"};
   c.n = s.ref.n;
@@ -364,12 +373,12 @@ void compare_descriptors(const StageOutputs& s, const PipelineTrace& t, const st
   frames.finish();
 }
 
-TEST_P(Stages, ShepardDescriptorsMatchReference) {
+void Stages::ShepardDescriptorsMatchReference() {
   // Shepard nodes are weighted means of the samples: the kExpRounding bound as it stands.
   compare_descriptors(t_->descriptors, *t_, data_.cloud.name + " shepard", 1.0);
 }
 
-TEST_P(Stages, RbfSolveDescriptorsMatchReference) {
+void Stages::RbfSolveDescriptorsMatchReference() {
   StageParams sp = t_->sp;
   sp.interpolation = simfilter::Interpolation::RbfSolve;
   PipelineTrace t = *t_;
@@ -385,7 +394,7 @@ TEST_P(Stages, RbfSolveDescriptorsMatchReference) {
   compare_descriptors(s, t, data_.cloud.name + " rbf-solve", cond);
 }
 
-TEST_P(Stages, SimilarityMatchesReference) {
+void Stages::SimilarityMatchesReference() {
   const StageOutputs& s = t_->similarity;
   expect_same_flags(s, "similarity");
   std::size_t ncand_diff = 0;
@@ -415,7 +424,7 @@ TEST_P(Stages, SimilarityMatchesReference) {
   w.finish();
 }
 
-TEST_P(Stages, BilateralStepMatchesReference) {
+void Stages::BilateralStepMatchesReference() {
   const StageOutputs& s = t_->bilateral;
   Comparison c{data_.cloud.name + " bilateral |do|"};
   c.n = s.ref.n;
@@ -442,6 +451,19 @@ TEST_P(Stages, BilateralStepMatchesReference) {
     c.add(k, e, kExpRounding * r + 2.0 * r * tn + 3.0 * ulp_of(mag));
   }
   c.finish();
+}
+
+TEST_P(Stages, GeometryStagesMatchReference) {
+  McmStepsMatchReference();
+  NormalsMatchReference();
+  FramesMatchReference();
+  BilateralStepMatchesReference();
+}
+
+TEST_P(Stages, DescriptorAndSimilarityStagesMatchReference) {
+  ShepardDescriptorsMatchReference();
+  RbfSolveDescriptorsMatchReference();
+  SimilarityMatchesReference();
 }
 
 INSTANTIATE_TEST_SUITE_P(Clouds, Stages, ::testing::Values("cube", "cylinder", "fandisk", "bunny"));

@@ -28,5 +28,6 @@ namespace simfilter::cli {
 void register_info(CLI::App& app, CliContext& ctx);     ///< simfilter info FILE
 void register_convert(CLI::App& app, CliContext& ctx);  ///< simfilter convert IN OUT
 void register_denoise(CLI::App& app, CliContext& ctx);  ///< simfilter denoise IN -o OUT
+void register_devices(CLI::App& app, CliContext& ctx);  ///< simfilter devices
 
 }  // namespace simfilter::cli

@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   register_info(app, ctx);
   register_convert(app, ctx);
   register_denoise(app, ctx);
+  register_devices(app, ctx);
 
   try {
     app.parse(argc, argv);

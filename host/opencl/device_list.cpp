@@ -67,7 +67,8 @@ std::string format_devices_text(const std::vector<DeviceInfo>& devices) {
   return out.str();
 }
 
-std::string format_devices_json(const std::vector<DeviceInfo>& devices) {
+std::string format_devices_json(const std::vector<DeviceInfo>& devices,
+                                const std::string& selected) {
   std::ostringstream out;
   out << "{\"platforms\": [";
   int platform = -1;
@@ -92,7 +93,7 @@ std::string format_devices_json(const std::vector<DeviceInfo>& devices) {
         << ", \"max_work_group_size\": " << d.max_work_group << "}";
   }
   if (platform >= 0) out << "]}";
-  out << "]}\n";
+  out << "], \"selected\": " << (selected.empty() ? std::string("null") : q(selected)) << "}\n";
   return out.str();
 }
 

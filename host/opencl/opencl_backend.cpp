@@ -44,11 +44,7 @@ class Args {
   cl_uint i_ = 0;
 };
 
-// Output points [first, first + count) read their neighbours from the window [base, base + span)
-// of every neighbour-indexed buffer.
-struct Batch {
-  std::uint32_t first = 0, count = 0, base = 0, span = 0;
-};
+using Batch = StageBatch;
 
 class OpenCLBackend final : public StageBackend {
  public:
@@ -75,22 +71,24 @@ class OpenCLBackend final : public StageBackend {
     if (p.mcm_inverse_density) {
       weights.resize(n);
       for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
-        auto x = window(X, bt), y = window(Y, bt), z = window(Z, bt);
+        const TreeBuffers tb = tree_for(t, bt);
+        auto x = window(tree, X, bt), y = window(tree, Y, bt), z = window(tree, Z, bt);
         auto w = ctx_->buffer<float>(bt.count, CL_MEM_WRITE_ONLY);
         Kernel k = kernel("mcm.cl", "", "ball_weights");
-        Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << w;
+        Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << w;
         launch(k, bt.count);
         fetch(w, weights.data() + bt.first, bt.count);
       }
     }
     const cl_int weighted = p.mcm_inverse_density ? 1 : 0;
     for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
-      auto x = window(X, bt), y = window(Y, bt), z = window(Z, bt);
-      auto w = weighted ? window(weights, bt) : ctx_->buffer<float>(1);
+      const TreeBuffers tb = tree_for(t, bt);
+      auto x = window(tree, X, bt), y = window(tree, Y, bt), z = window(tree, Z, bt);
+      auto w = weighted ? window(tree, weights, bt) : ctx_->buffer<float>(1);
       auto sx = out<float>(bt), sy = out<float>(bt), sz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       Kernel k = kernel("mcm.cl", "", "mcm_step");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << weighted << w
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << weighted << w
               << sx << sy << sz << fl;
       launch(k, bt.count);
       fetch(sx, b.sx.data() + bt.first, bt.count);
@@ -113,15 +111,16 @@ class OpenCLBackend final : public StageBackend {
     if (input && (b.inx.size() < n || b.iny.size() < n || b.inz.size() < n))
       throw ComputeError("normals: input-normal orientation without input normals");
     for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
-      auto x = window(tree.sorted_x(), bt), y = window(tree.sorted_y(), bt),
-           z = window(tree.sorted_z(), bt);
+      const TreeBuffers tb = tree_for(t, bt);
+      auto x = window(tree, tree.sorted_x(), bt), y = window(tree, tree.sorted_y(), bt),
+           z = window(tree, tree.sorted_z(), bt);
       auto inx = input ? batch_in(b.inx, bt) : ctx_->buffer<float>(1);
       auto iny = input ? batch_in(b.iny, bt) : ctx_->buffer<float>(1);
       auto inz = input ? batch_in(b.inz, bt) : ctx_->buffer<float>(1);
       auto nx = out<float>(bt), ny = out<float>(bt), nz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       Kernel k = kernel("normals.cl", "", "normals");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << mode
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << mode
               << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny << inz
               << nx << ny << nz << fl;
       launch(k, bt.count);
@@ -141,14 +140,15 @@ class OpenCLBackend final : public StageBackend {
     // Flags are read for neighbours and written for the batch: keep the input intact.
     const std::vector<std::uint8_t> flags_in = b.flags;
     for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
-      auto x = window(tree.sorted_x(), bt), y = window(tree.sorted_y(), bt),
-           z = window(tree.sorted_z(), bt);
-      auto nx = window(b.nx, bt), ny = window(b.ny, bt), nz = window(b.nz, bt);
-      auto fin = window(flags_in, bt);
+      const TreeBuffers tb = tree_for(t, bt);
+      auto x = window(tree, tree.sorted_x(), bt), y = window(tree, tree.sorted_y(), bt),
+           z = window(tree, tree.sorted_z(), bt);
+      auto nx = window(tree, b.nx, bt), ny = window(tree, b.ny, bt), nz = window(tree, b.nz, bt);
+      auto fin = window(tree, flags_in, bt);
       auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
       auto fout = out<std::uint8_t>(bt);
       Kernel k = kernel("frames.cl", "", "frames");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << p.frame_gap
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << p.frame_gap
               << nx << ny << nz << fin << tx << ty << tz << fout;
       launch(k, bt.count);
       fetch(tx, b.t1x.data() + bt.first, bt.count);
@@ -178,20 +178,22 @@ class OpenCLBackend final : public StageBackend {
     const std::size_t gg = static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid);
     b.desc.resize(n * gg);
     for (const Batch& bt : plan(tree, hw, sizeof(float), gg * sizeof(float))) {
-      auto x = window(tree.sorted_x(), bt), y = window(tree.sorted_y(), bt),
-           z = window(tree.sorted_z(), bt);
-      auto vx = window(b.vx, bt), vy = window(b.vy, bt), vz = window(b.vz, bt);
+      const TreeBuffers tb = tree_for(t, bt);
+      auto x = window(tree, tree.sorted_x(), bt), y = window(tree, tree.sorted_y(), bt),
+           z = window(tree, tree.sorted_z(), bt);
+      auto vx = window(tree, b.vx, bt), vy = window(tree, b.vy, bt), vz = window(tree, b.vz, bt);
       const bool graph = value == 1;
-      auto px = graph ? window(b.px, bt) : ctx_->buffer<float>(1);
-      auto py = graph ? window(b.py, bt) : ctx_->buffer<float>(1);
-      auto pz = graph ? window(b.pz, bt) : ctx_->buffer<float>(1);
-      auto nx = window(b.nx, bt), ny = window(b.ny, bt), nz = window(b.nz, bt);
-      auto tix = window(b.t1x, bt), tiy = window(b.t1y, bt), tiz = window(b.t1z, bt);
-      auto fl = window(b.flags, bt);
+      auto px = graph ? window(tree, b.px, bt) : ctx_->buffer<float>(1);
+      auto py = graph ? window(tree, b.py, bt) : ctx_->buffer<float>(1);
+      auto pz = graph ? window(tree, b.pz, bt) : ctx_->buffer<float>(1);
+      auto nx = window(tree, b.nx, bt), ny = window(tree, b.ny, bt), nz = window(tree, b.nz, bt);
+      auto tix = window(tree, b.t1x, bt), tiy = window(tree, b.t1y, bt),
+           tiz = window(tree, b.t1z, bt);
+      auto fl = window(tree, b.flags, bt);
       auto desc = ctx_->buffer<float>(bt.count * gg, CL_MEM_WRITE_ONLY);
       auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
       Kernel k = kernel("descriptors.cl", opts, "descriptors");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r << r2 << hw << spacing
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r << r2 << hw << spacing
               << inv2s2 << value << samples << p.rbf_ridge << vx << vy << vz << px << py << pz << nx
               << ny << nz << tix << tiy << tiz << fl << desc << tx << ty << tz;
       launch(k, bt.count);
@@ -212,15 +214,15 @@ class OpenCLBackend final : public StageBackend {
     const std::string opts = "-DGRID=" + std::to_string(p.grid);
     const cl_int search = p.search;
     for (const Batch& bt : plan(tree, search, gg * sizeof(float), sizeof(float))) {
-      auto sx = window(tree.sorted_x(), bt), sy = window(tree.sorted_y(), bt),
-           sz = window(tree.sorted_z(), bt);
-      auto vx = window(b.vx, bt), vy = window(b.vy, bt), vz = window(b.vz, bt);
-      auto nx = window(b.nx, bt), ny = window(b.ny, bt), nz = window(b.nz, bt);
-      auto tx = window(b.t1x, bt), ty = window(b.t1y, bt), tz = window(b.t1z, bt);
-      auto px = window(b.px, bt), py = window(b.py, bt), pz = window(b.pz, bt);
-      auto fl = window(b.flags, bt);
-      auto desc = ctx_->buffer<float>(static_cast<std::size_t>(bt.span) * gg, CL_MEM_READ_ONLY,
-                                      b.desc.data() + static_cast<std::size_t>(bt.base) * gg);
+      const TreeBuffers tb = tree_for(t, bt);
+      auto sx = window(tree, tree.sorted_x(), bt), sy = window(tree, tree.sorted_y(), bt),
+           sz = window(tree, tree.sorted_z(), bt);
+      auto vx = window(tree, b.vx, bt), vy = window(tree, b.vy, bt), vz = window(tree, b.vz, bt);
+      auto nx = window(tree, b.nx, bt), ny = window(tree, b.ny, bt), nz = window(tree, b.nz, bt);
+      auto tx = window(tree, b.t1x, bt), ty = window(tree, b.t1y, bt), tz = window(tree, b.t1z, bt);
+      auto px = window(tree, b.px, bt), py = window(tree, b.py, bt), pz = window(tree, b.pz, bt);
+      auto fl = window(tree, b.flags, bt);
+      auto desc = window(tree, b.desc, bt, gg);
       // Heights in each point's own frame, once per window point.
       auto hx = ctx_->buffer<float>(bt.span), hy = ctx_->buffer<float>(bt.span),
            hz = ctx_->buffer<float>(bt.span);
@@ -230,7 +232,7 @@ class OpenCLBackend final : public StageBackend {
       auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt), ws = out<float>(bt);
       auto nc = out<cl_uint>(bt);
       Kernel k = kernel("similarity.cl", opts, "similarity");
-      Args(k) << bt.first << bt.count << bt.base << sx << sy << sz << t << search << inv_s2 << desc
+      Args(k) << bt.first << bt.count << bt.base << sx << sy << sz << tb << search << inv_s2 << desc
               << hx << hy << hz << fl << px << py << pz << nx << ny << nz << tx << ty << tz << ox
               << oy << oz << ws << nc;
       launch(k, bt.count);
@@ -251,12 +253,13 @@ class OpenCLBackend final : public StageBackend {
     const float inv2d = 1.0f / (2.0f * p.sigma_d * p.sigma_d);
     const float inv2n = 1.0f / (2.0f * p.sigma_n * p.sigma_n);
     for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
-      auto x = window(tree.sorted_x(), bt), y = window(tree.sorted_y(), bt),
-           z = window(tree.sorted_z(), bt);
+      const TreeBuffers tb = tree_for(t, bt);
+      auto x = window(tree, tree.sorted_x(), bt), y = window(tree, tree.sorted_y(), bt),
+           z = window(tree, tree.sorted_z(), bt);
       auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       Kernel k = kernel("bilateral.cl", "", "bilateral_step");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << t << r2 << hw << inv2d << inv2n
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << inv2d << inv2n
               << ox << oy << oz << fl;
       launch(k, bt.count);
       fetch(ox, b.ox.data() + bt.first, bt.count);
@@ -292,12 +295,32 @@ class OpenCLBackend final : public StageBackend {
     return t;
   }
 
-  // Neighbour-indexed input: elements [base, base + span) of v.
+  // Neighbour-indexed input (width values per point): the whole of v for the identity batch,
+  // else the batch's own points then its extra cells, packed.
   template <class T>
-  Buffer<T> window(const std::vector<T>& v, const Batch& bt) const {
-    if (v.size() < static_cast<std::size_t>(bt.base) + bt.span)
+  Buffer<T> window(const Octree& tree, const std::vector<T>& v, const Batch& bt,
+                   std::size_t width = 1) const {
+    if (v.size() < tree.num_points() * width)
       throw ComputeError("OpenCL backend: an input buffer is shorter than the cloud");
-    return ctx_->buffer<T>(bt.span, CL_MEM_READ_ONLY, v.data() + bt.base);
+    if (!bt.packed) return ctx_->buffer<T>(v.size(), CL_MEM_READ_ONLY, v.data());
+    std::vector<T> packed(static_cast<std::size_t>(bt.span) * width);
+    auto at = std::copy(v.begin() + static_cast<std::ptrdiff_t>(bt.first * width),
+                        v.begin() + static_cast<std::ptrdiff_t>((bt.first + bt.count) * width),
+                        packed.begin());
+    for (std::uint32_t c : bt.extra) {
+      const std::size_t s0 = tree.cell_start()[c], s1 = s0 + tree.cell_count()[c];
+      at = std::copy(v.begin() + static_cast<std::ptrdiff_t>(s0 * width),
+                     v.begin() + static_cast<std::ptrdiff_t>(s1 * width), at);
+    }
+    return ctx_->buffer<T>(packed.size(), CL_MEM_READ_ONLY, packed.data());
+  }
+  // The cell table a batch's kernels see.
+  TreeBuffers tree_for(const TreeBuffers& whole, const Batch& bt) const {
+    if (!bt.packed) return whole;
+    TreeBuffers t = whole;
+    t.start = ctx_->upload(bt.start);
+    t.count = ctx_->upload(bt.cell_count);
+    return t;
   }
   // Batch-indexed input (or input/output): elements [first, first + count) of v.
   template <class T>
@@ -316,72 +339,9 @@ class OpenCLBackend final : public StageBackend {
     if (count) ocl::read_buffer(ctx_->queue(), buf.get(), 0, count * sizeof(T), dst);
   }
 
-  // Batches of whole cells such that no window buffer exceeds max_alloc_ bytes (window_elem
-  // bytes per neighbour point) and no output buffer does (out_elem bytes per output point). The
-  // window of a batch spans the slots of every cell of the blocks (half-width hw) around its
-  // cells: Morton order keeps it short for most batches.
   std::vector<Batch> plan(const Octree& tree, int hw, std::size_t window_elem,
                           std::size_t out_elem) const {
-    const std::size_t n = tree.num_points();
-    const std::uint64_t cap_window = max_alloc_ / window_elem;
-    const std::uint64_t cap_out = max_alloc_ / out_elem;
-    if (n <= cap_window && n <= cap_out) {
-      Batch all;
-      all.count = all.span = static_cast<std::uint32_t>(n);
-      return {all};
-    }
-    const auto& keys = tree.cell_keys();
-    const auto& start = tree.cell_start();
-    const auto& count = tree.cell_count();
-    const std::size_t cells = keys.size();
-    const long long top = static_cast<long long>(tree.grid().dim) - 1;
-    std::vector<Batch> out;
-    Batch cur;
-    std::uint32_t lo = 0, hi = 0;
-    bool open = false;
-    for (std::size_t c = 0; c < cells; ++c) {
-      // Slot range of the block around cell c.
-      const long long cx = sf_morton_decode_x(keys[c]), cy = sf_morton_decode_y(keys[c]),
-                      cz = sf_morton_decode_z(keys[c]);
-      std::uint32_t clo = start[c], chi = start[c] + count[c];
-      for (long long z = std::max(0LL, cz - hw); z <= std::min(top, cz + hw); ++z)
-        for (long long y = std::max(0LL, cy - hw); y <= std::min(top, cy + hw); ++y)
-          for (long long x = std::max(0LL, cx - hw); x <= std::min(top, cx + hw); ++x) {
-            const std::uint32_t ci = tree.find_cell(sf_morton_encode(
-                static_cast<sf_uint>(x), static_cast<sf_uint>(y), static_cast<sf_uint>(z)));
-            if (ci == Octree::kNone) continue;
-            clo = std::min(clo, start[ci]);
-            chi = std::max(chi, start[ci] + count[ci]);
-          }
-      if (chi - clo > cap_window || count[c] > cap_out)
-        throw ComputeError(
-            "OpenCL: one cell's neighbourhood exceeds the device's largest buffer (" +
-            std::to_string(max_alloc_) + " bytes)");
-      if (open) {
-        const std::uint32_t nlo = std::min(lo, clo), nhi = std::max(hi, chi);
-        if (nhi - nlo <= cap_window && cur.count + count[c] <= cap_out) {
-          lo = nlo;
-          hi = nhi;
-          cur.count += count[c];
-          continue;
-        }
-        cur.base = lo;
-        cur.span = hi - lo;
-        out.push_back(cur);
-      }
-      cur = Batch();
-      cur.first = start[c];
-      cur.count = count[c];
-      lo = clo;
-      hi = chi;
-      open = true;
-    }
-    if (open) {
-      cur.base = lo;
-      cur.span = hi - lo;
-      out.push_back(cur);
-    }
-    return out;
+    return plan_batches(tree, hw, window_elem, out_elem, max_alloc_);
   }
 
   std::shared_ptr<ocl::Context> ctx_;
@@ -392,6 +352,103 @@ class OpenCLBackend final : public StageBackend {
 };
 
 }  // namespace
+
+std::vector<StageBatch> plan_batches(const Octree& tree, int hw, std::size_t window_elem,
+                                     std::size_t out_elem, std::uint64_t max_alloc) {
+  using Batch = StageBatch;
+  const std::size_t n = tree.num_points();
+  const std::uint64_t cap_window = max_alloc / window_elem;
+  const std::uint64_t cap_out = max_alloc / out_elem;
+  if (n <= cap_window && n <= cap_out) {
+    Batch all;
+    all.count = all.span = static_cast<std::uint32_t>(n);
+    return {all};
+  }
+  const auto& keys = tree.cell_keys();
+  const auto& start = tree.cell_start();
+  const auto& count = tree.cell_count();
+  const std::size_t cells = keys.size();
+  const long long top = static_cast<long long>(tree.grid().dim) - 1;
+  // mark[c] = 2 * batch + 1 when cell c is in the batch, 2 * batch + 2 when it is an extra.
+  std::vector<std::uint32_t> mark(cells, 0);
+  std::vector<std::uint32_t> block;
+  std::vector<Batch> out;
+  std::uint32_t id = 0;
+  std::uint64_t own = 0, extra = 0;
+  Batch cur;
+  auto block_of = [&](std::size_t c) {
+    block.clear();
+    const long long cx = sf_morton_decode_x(keys[c]), cy = sf_morton_decode_y(keys[c]),
+                    cz = sf_morton_decode_z(keys[c]);
+    for (long long z = std::max(0LL, cz - hw); z <= std::min(top, cz + hw); ++z)
+      for (long long y = std::max(0LL, cy - hw); y <= std::min(top, cy + hw); ++y)
+        for (long long x = std::max(0LL, cx - hw); x <= std::min(top, cx + hw); ++x) {
+          const std::uint32_t ci = tree.find_cell(sf_morton_encode(
+              static_cast<sf_uint>(x), static_cast<sf_uint>(y), static_cast<sf_uint>(z)));
+          if (ci != Octree::kNone) block.push_back(ci);
+        }
+  };
+  auto close = [&] {
+    std::vector<std::uint32_t> ex;
+    for (std::uint32_t c : cur.extra)
+      if (mark[c] == 2 * id + 2) ex.push_back(c);  // not since moved into the batch
+    std::sort(ex.begin(), ex.end());
+    cur.extra = std::move(ex);
+    cur.packed = true;
+    cur.base = cur.first;
+    cur.span = static_cast<std::uint32_t>(own + extra);
+    cur.start.assign(cells, 0);
+    cur.cell_count.assign(cells, 0);
+    std::uint32_t at = cur.first + cur.count;  // starts are offset by first (= base)
+    for (std::size_t c = 0; c < cells; ++c)
+      if (mark[c] == 2 * id + 1) {
+        cur.start[c] = start[c];
+        cur.cell_count[c] = count[c];
+      }
+    for (std::uint32_t c : cur.extra) {
+      cur.start[c] = at;
+      cur.cell_count[c] = count[c];
+      at += count[c];
+    }
+    out.push_back(std::move(cur));
+    cur = Batch();
+    ++id;
+    own = extra = 0;
+  };
+  for (std::size_t c = 0; c < cells; ++c) {
+    block_of(c);
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      // Points the window gains (new extra cells) and the batch gains if c joins.
+      std::uint64_t add_extra = 0;
+      const bool was_extra = mark[c] == 2 * id + 2;
+      for (std::uint32_t d : block)
+        if (d != c && mark[d] != 2 * id + 1 && mark[d] != 2 * id + 2) add_extra += count[d];
+      const std::uint64_t new_own = own + count[c];
+      const std::uint64_t new_extra = extra + add_extra - (was_extra ? count[c] : 0);
+      if (new_own + new_extra <= cap_window && new_own <= cap_out) {
+        if (own == 0) cur.first = start[c];
+        mark[c] = 2 * id + 1;
+        for (std::uint32_t d : block)
+          if (d != c && mark[d] != 2 * id + 1 && mark[d] != 2 * id + 2) {
+            mark[d] = 2 * id + 2;
+            cur.extra.push_back(d);
+          }
+        cur.count += count[c];
+        own = new_own;
+        extra = new_extra;
+        break;
+      }
+      if (own == 0)
+        throw ComputeError(
+            "OpenCL: one cell's neighbourhood exceeds the device's largest "
+            "buffer (" +
+            std::to_string(max_alloc) + " bytes)");
+      close();  // then retry c in a fresh batch
+    }
+  }
+  if (own > 0) close();
+  return out;
+}
 
 bool opencl_available() {
   try {

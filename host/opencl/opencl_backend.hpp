@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "pipeline/stages.hpp"
 
@@ -18,6 +19,25 @@ struct OpenCLTuning {
   std::uint64_t max_alloc = 0;  ///< largest buffer in bytes before a stage is split into
                                 ///< batches; 0 = the device's CL_DEVICE_MAX_MEM_ALLOC_SIZE
 };
+
+/// One batch of output points [first, first + count) (whole cells, in sorted order). Every
+/// neighbour-indexed buffer holds the batch's own points first, then the points of the other
+/// cells its blocks reach (`extra`), packed; the kernels see a cell table whose starts point
+/// into that packing (offset by first, which they subtract) and whose other cells are empty.
+/// The single batch of a cloud that fits is the identity: first = 0, the original table.
+struct StageBatch {
+  std::uint32_t first = 0, count = 0, base = 0, span = 0;
+  bool packed = false;
+  std::vector<std::uint32_t> extra;              ///< cells packed after the batch's own
+  std::vector<std::uint32_t> start, cell_count;  ///< remapped cell table (packed only)
+};
+
+/// Batches of whole cells such that no neighbour-indexed buffer exceeds max_alloc bytes
+/// (window_elem bytes per point) and no output buffer does (out_elem bytes per point); the
+/// neighbours are the points of the (2 hw + 1)^3 block of cells around each output cell. One
+/// identity batch when everything fits. Throws ComputeError when one cell alone does not fit.
+std::vector<StageBatch> plan_batches(const Octree& tree, int hw, std::size_t window_elem,
+                                     std::size_t out_elem, std::uint64_t max_alloc);
 
 /// True when an OpenCL platform with at least one device is installed. Never throws.
 bool opencl_available();

@@ -1,0 +1,120 @@
+// test_opencl_end_to_end.cpp: the whole filter (and MCM alone, and the bilateral baseline) run by
+// the shared orchestration on the OpenCL backend agrees with the reference backend.
+//
+// Criterion (issue 5): |p_opencl - p_reference| <= 1e-4 r for at least 99.9% of the points, and
+// no point beyond 0.05 r. The stages are bit-identical except for exp() rounding (see
+// test_opencl_stages.cpp); MCM's eight iterations can amplify a one-ulp difference only where a
+// point sits on a ball's boundary, so a few points may move further, never by a large amount.
+#include <simfilter/cloud.hpp>
+#include <simfilter/denoise.hpp>
+
+#include "test_opencl_support.hpp"
+
+namespace {
+
+using namespace ocl_test;
+
+constexpr double kCloseFraction = 0.999;  // points within kClose
+constexpr double kClose = 1e-4;           // in units of r
+constexpr double kFar = 0.05;             // no point beyond, in units of r
+
+simfilter::PointCloud to_cloud(const Cloud& c) {
+  std::vector<double> x(c.x.begin(), c.x.end()), y(c.y.begin(), c.y.end()),
+      z(c.z.begin(), c.z.end());
+  return simfilter::make_cloud(x, y, z);
+}
+
+// Compares two runs' outputs in units of the radius and prints the statistics.
+void compare_outputs(const simfilter::PointCloud& a, const simfilter::PointCloud& b, double r,
+                     const std::string& what) {
+  ASSERT_EQ(a.size(), b.size());
+  std::vector<double> e;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    e.push_back(dist3(a.x, a.y, a.z, b.x, b.y, b.z, i) / r);
+  const ErrorStats s = error_stats(e);
+  const std::size_t close = static_cast<std::size_t>(
+      std::count_if(e.begin(), e.end(), [](double v) { return v <= kClose; }));
+  std::printf("  %s (in units of r = %g)\n", describe(what, s).c_str(), r);
+  EXPECT_GE(static_cast<double>(close), kCloseFraction * static_cast<double>(a.size()))
+      << what << ": " << a.size() - close << " points beyond " << kClose << " r";
+  EXPECT_LE(s.max, kFar) << what;
+}
+
+struct Case {
+  std::string name;
+  Cloud cloud;
+};
+
+Case make_case(const std::string& name) {
+  Case c{name, {}};
+  if (name == "cube")
+    c.cloud = noisy_cube(20000, 0.005f * 1.7320508f, 3);
+  else if (name == "cylinder")
+    c.cloud = noisy_cylinder(20000, 0.005f * 1.5f, 5);
+  else if (name == "fandisk")
+    c.cloud = load_ascii("boulch-pcpnet-shapes/fandisk100k.xyz", 4);
+  else
+    c.cloud = load_ascii("stanford-bunny-scans/bun000.ply", 2);
+  return c;
+}
+
+class EndToEnd : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    OCL_REQUIRE_DEVICE();
+    c_ = make_case(GetParam());
+    if (c_.cloud.size() == 0) {
+      if (simfilter_test::in_ci())
+        FAIL() << "CI=true but the data for " << GetParam() << " is missing";
+      GTEST_SKIP() << "data for " << GetParam() << " missing";
+    }
+  }
+  Case c_;
+};
+
+TEST_P(EndToEnd, DenoiseAgrees) {
+  simfilter::PointCloud ref = to_cloud(c_.cloud), ocl = ref;
+  simfilter::DenoiseParams p;
+  p.backend = simfilter::Backend::Reference;
+  const simfilter::DenoiseReport rr = simfilter::denoise(ref, p);
+  p.backend = simfilter::Backend::OpenCL;
+  const simfilter::DenoiseReport ro = simfilter::denoise(ocl, p);
+  EXPECT_EQ(rr.backend, "reference");
+  EXPECT_EQ(ro.backend, "opencl");
+  EXPECT_FALSE(ro.device.empty());
+  EXPECT_EQ(rr.radius, ro.radius);
+  EXPECT_EQ(rr.isolated, ro.isolated);
+  // sigma comes from a median of |<V, n>| over bit-identical MCM and normals.
+  EXPECT_EQ(rr.sigma, ro.sigma);
+  // Every kernel stage reports its profiled device time.
+  for (const auto& s : ro.stages) {
+    if (s.name == "mcm" || s.name == "normals" || s.name == "similarity") {
+      EXPECT_GT(s.device_seconds, 0.0) << s.name;
+    }
+  }
+  compare_outputs(ref, ocl, rr.radius, c_.cloud.name + " denoise");
+}
+
+TEST_P(EndToEnd, SmoothAndBilateralAgree) {
+  simfilter::PointCloud ref = to_cloud(c_.cloud), ocl = ref;
+  simfilter::DenoiseParams p;
+  p.backend = simfilter::Backend::Reference;
+  const simfilter::DenoiseReport rr = simfilter::smooth(ref, p);
+  p.backend = simfilter::Backend::OpenCL;
+  simfilter::smooth(ocl, p);
+  compare_outputs(ref, ocl, rr.radius, c_.cloud.name + " smooth (mcm)");
+
+  simfilter::PointCloud bref = to_cloud(c_.cloud), bocl = bref;
+  simfilter::BilateralParams bp;
+  bp.iterations = 2;
+  bp.backend = simfilter::Backend::Reference;
+  const simfilter::DenoiseReport br = simfilter::bilateral(bref, bp);
+  bp.backend = simfilter::Backend::OpenCL;
+  simfilter::bilateral(bocl, bp);
+  compare_outputs(bref, bocl, br.radius, c_.cloud.name + " bilateral");
+}
+
+INSTANTIATE_TEST_SUITE_P(Clouds, EndToEnd,
+                         ::testing::Values("cube", "cylinder", "fandisk", "bunny"));
+
+}  // namespace
