@@ -1,27 +1,47 @@
-// cmd_denoise.cpp: `simfilter denoise`, reserved for the pipeline; refuses to run until then.
+// cmd_denoise.cpp: `simfilter denoise IN -o OUT`: the similarity-based filter (Digne 2012).
 #include <CLI/CLI.hpp>
 #include <memory>
 #include <simfilter/error.hpp>
 
 #include "cli/commands.hpp"
+#include "cli/pipeline_options.hpp"
 
 namespace simfilter::cli {
 
+namespace {
+void run_denoise(FilterOptions& o, CliContext& ctx) {
+  o.resolve();
+  PointCloud cloud = read_input(o);
+  DenoiseReport rep;
+  {
+    Progress prog(ctx);
+    o.params.progress = prog.callback();
+    rep = denoise(cloud, o.params, o.dump_fields);
+  }
+  write_output(ctx, o, cloud);
+  Summary s;
+  s.add("input", "input", o.input);
+  s.add("output", "output", o.output);
+  print_report(ctx, rep, s, "denoise");
+}
+}  // namespace
+
 void register_denoise(CLI::App& app, CliContext& ctx) {
-  auto* sub = app.add_subcommand("denoise", "Denoise a cloud (not built yet: refuses to run)");
-  struct Opts {
-    std::string input, output;
-  };
-  auto o = std::make_shared<Opts>();
-  sub->add_option("input", o->input, "Input cloud");
-  sub->add_option("-o,--output", o->output, "Output cloud");
-  sub->allow_extras();
-  sub->callback([&ctx] {
-    (void)ctx;
-    throw UsageError(
-        "denoise is not built yet: the denoising pipeline has not landed; "
-        "nothing was written");
-  });
+  auto* sub = app.add_subcommand(
+      "denoise",
+      "Denoise a cloud with the similarity-based filter: MCM smooth base, local frames, "
+      "height descriptors, similarity-weighted heights (count, order, properties kept)");
+  auto o = std::make_shared<FilterOptions>();
+  add_common_options(sub, *o);
+  add_descriptor_options(sub, *o);
+  sub->add_option("--passes", o->params.passes,
+                  "Whole-filter passes (each on the previous output, sigma re-estimated)")
+      ->capture_default_str();
+  sub->add_option("--dump", o->dump,
+                  "Per-point fields added to the output, comma separated: smooth, height, "
+                  "normal, tangent, descriptor, weight_sum, candidates, all");
+  sub->footer(exit_code_help());
+  sub->callback([o, &ctx] { run_denoise(*o, ctx); });
 }
 
 }  // namespace simfilter::cli

@@ -20,6 +20,9 @@ int main(int argc, char** argv) {
   register_convert(app, ctx);
   register_denoise(app, ctx);
   register_devices(app, ctx);
+  register_smooth(app, ctx);
+  register_bilateral(app, ctx);
+  register_similarity(app, ctx);
 
   try {
     app.parse(argc, argv);

@@ -374,8 +374,9 @@ void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& 
   s.report.radius = s.radius;
 }
 
-void finish(Setup& s, const ProgressFn& progress) {
-  if (progress && !progress("done", 1.0)) throw Cancelled();
+// End of a run: the last stage at 100% (a last chance to cancel), total time.
+void finish(Setup& s, const ProgressFn& progress, const char* last_stage) {
+  if (progress && !progress(last_stage, 1.0)) throw Cancelled();
   s.report.total_seconds = std::chrono::duration<double>(Clock::now() - s.start).count();
 }
 
@@ -390,7 +391,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {  // nothing can be fitted: every valid point stays
     s.report.isolated = s.valid.index.size();
-    finish(s, params.progress);
+    finish(s, params.progress, "radius");
     return s.report;
   }
   Run run(params.progress, s.report);
@@ -423,7 +424,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
-  finish(s, params.progress);  // last chance to cancel: the cloud is still unchanged
+  finish(s, params.progress, "similarity");  // the cloud is still unchanged here
   for (std::size_t k = 0; k < s.valid.index.size(); ++k) {
     const std::uint32_t i = s.valid.index[k];
     cloud.x[i] = x[k];
@@ -440,7 +441,7 @@ DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
   setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {
     s.report.isolated = s.valid.index.size();
-    finish(s, params.progress);
+    finish(s, params.progress, "radius");
     return s.report;
   }
   Run run(params.progress, s.report);
@@ -451,7 +452,7 @@ DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
   run_mcm(run, *s.backend, tree, b, sp, params.mcm_iterations, params.threads, 0.05, 1.0);
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED_MCM);
-  finish(s, params.progress);
+  finish(s, params.progress, "mcm");
   for (std::size_t k = 0; k < b.n; ++k) {
     const std::uint32_t i = s.valid.index[b.input_index[k]];
     cloud.x[i] = b.sx[k];
@@ -476,7 +477,7 @@ DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
   setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {
     s.report.isolated = s.valid.index.size();
-    finish(s, params.progress);
+    finish(s, params.progress, "radius");
     return s.report;
   }
   Run run(params.progress, s.report);
@@ -523,7 +524,7 @@ DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
   for (std::size_t k = 0; k < b.n; ++k) ever[b.input_index[k]] |= b.flags[k];
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(ever, SF_FLAG_BILATERAL);
-  finish(s, params.progress);
+  finish(s, params.progress, "bilateral");
   for (std::size_t k = 0; k < b.n; ++k) {
     const std::uint32_t i = s.valid.index[b.input_index[k]];
     cloud.x[i] = b.px[k];
@@ -579,7 +580,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
-  finish(s, params.progress);
+  finish(s, params.progress, "descriptors");
   if (report) *report = s.report;
   return out;
 }

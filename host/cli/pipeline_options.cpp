@@ -1,0 +1,207 @@
+// pipeline_options.cpp: the shared flags of the filtering subcommands and their report.
+#include "cli/pipeline_options.hpp"
+
+#include <CLI/CLI.hpp>
+#include <simfilter/error.hpp>
+#include <simfilter/io.hpp>
+#include <sstream>
+
+namespace simfilter::cli {
+
+Backend parse_backend(const std::string& name) {
+  if (name == "auto") return Backend::Auto;
+  if (name == "opencl") return Backend::OpenCL;
+  if (name == "reference") return Backend::Reference;
+  throw UsageError("unknown backend '" + name + "' (reference, opencl, auto)");
+}
+
+void FilterOptions::resolve() {
+  params.backend = parse_backend(backend);
+  if (orientation == "auto")
+    params.orientation =
+        viewpoint.empty() ? NormalOrientation::Auto : NormalOrientation::TowardsViewpoint;
+  else if (orientation == "centroid")
+    params.orientation = NormalOrientation::AwayFromCentroid;
+  else if (orientation == "viewpoint")
+    params.orientation = NormalOrientation::TowardsViewpoint;
+  else if (orientation == "input")
+    params.orientation = NormalOrientation::InputNormals;
+  else
+    throw UsageError("unknown orientation '" + orientation +
+                     "' (auto, centroid, viewpoint, input)");
+  if (params.orientation == NormalOrientation::TowardsViewpoint && viewpoint.size() != 3)
+    throw UsageError("--orientation viewpoint needs --viewpoint X,Y,Z");
+  if (viewpoint.size() == 3)
+    for (int a = 0; a < 3; ++a) params.viewpoint[a] = viewpoint[a];
+  if (descriptor_value == "v")
+    params.descriptor_value = DescriptorValue::HeightOfV;
+  else if (descriptor_value == "graph")
+    params.descriptor_value = DescriptorValue::HeightOfGraph;
+  else
+    throw UsageError("unknown descriptor value '" + descriptor_value + "' (v, graph)");
+  if (interpolation == "gaussian")
+    params.interpolation = Interpolation::NormalizedGaussian;
+  else if (interpolation == "rbf")
+    params.interpolation = Interpolation::RbfSolve;
+  else
+    throw UsageError("unknown interpolation '" + interpolation + "' (gaussian, rbf)");
+  std::stringstream ss(dump);
+  std::string f;
+  while (std::getline(ss, f, ',')) {
+    DumpFields& d = dump_fields;
+    if (f == "smooth")
+      d.smooth = true;
+    else if (f == "height")
+      d.height = true;
+    else if (f == "normal")
+      d.normal = true;
+    else if (f == "tangent")
+      d.tangent = true;
+    else if (f == "descriptor")
+      d.descriptor = true;
+    else if (f == "weight_sum")
+      d.weight_sum = true;
+    else if (f == "candidates")
+      d.candidates = true;
+    else if (f == "all")
+      d.smooth = d.height = d.normal = d.tangent = d.descriptor = d.weight_sum = d.candidates =
+          true;
+    else if (!f.empty())
+      throw UsageError("unknown --dump field '" + f +
+                       "' (smooth, height, normal, tangent, descriptor, weight_sum, "
+                       "candidates, all)");
+  }
+}
+
+void add_common_options(CLI::App* sub, FilterOptions& o) {
+  sub->add_option("input", o.input, "Input cloud (PLY, XYZ, PCD, LAS, OFF)")->required();
+  sub->add_option("-o,--output", o.output,
+                  "Output cloud (format from the extension; written to a temporary file, then "
+                  "renamed; never the input)")
+      ->required();
+  sub->add_option("--backend", o.backend,
+                  "reference (scalar CPU), opencl, or auto (OpenCL when a device is available, "
+                  "else reference with a notice)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"reference", "opencl", "auto"}));
+  sub->add_option("--device", o.params.device,
+                  "OpenCL device selector (default: first GPU, else first device)");
+  sub->add_option("--threads", o.params.threads, "Host threads (0 = all)")->capture_default_str();
+  sub->add_option("--radius", o.params.radius,
+                  "Ball radius, input length units (0 = estimated from --neighbors)")
+      ->capture_default_str();
+  sub->add_option("--neighbors", o.params.neighbors,
+                  "Mean number of points per ball for the automatic radius")
+      ->capture_default_str();
+  sub->add_option("--encoding", o.encoding,
+                  "Output encoding (PLY ascii | binary_little_endian | binary_big_endian; PCD "
+                  "ascii | binary | binary_compressed; default: the input's if same format)");
+}
+
+void add_mcm_options(CLI::App* sub, FilterOptions& o) {
+  sub->add_option("--mcm-iterations", o.params.mcm_iterations,
+                  "Mean curvature motion steps giving the smooth base (projections on the "
+                  "ball's regression plane)")
+      ->capture_default_str();
+  sub->add_flag("--mcm-inverse-density", o.params.mcm_inverse_density,
+                "Weight MCM neighbours by 1 / their own ball count (uneven sampling)");
+}
+
+void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
+  add_mcm_options(sub, o);
+  sub->add_option("--grid", o.params.grid, "Descriptor size G (G x G nodes over [-r, r]^2), 2..8")
+      ->capture_default_str();
+  sub->add_option("--sigma", o.params.sigma,
+                  "Similarity width, length units (0 = --sigma-scale x 1.4826 median |<V, n>|)")
+      ->capture_default_str();
+  sub->add_option("--sigma-scale", o.params.sigma_scale,
+                  "Factor of the automatic similarity width (unitless)")
+      ->capture_default_str();
+  sub->add_option("--search", o.params.search,
+                  "Candidate block half-width in octree cells (1 = the 27-cell block)")
+      ->capture_default_str();
+  sub->add_option("--descriptor-value", o.descriptor_value,
+                  "What the descriptor samples: v (height of the high-frequency field V) or "
+                  "graph (height of the noisy point over the tangent plane)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"v", "graph"}));
+  sub->add_option("--interpolation", o.interpolation,
+                  "Samples to grid nodes: gaussian (normalised Gaussian) or rbf (Gaussian RBF "
+                  "solve with a ridge on the nearest --rbf-samples samples)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"gaussian", "rbf"}));
+  sub->add_option("--rbf-width", o.params.rbf_width,
+                  "Interpolation kernel width, in grid spacings (2r / G)")
+      ->capture_default_str();
+  sub->add_option("--rbf-samples", o.params.rbf_samples, "rbf: nearest samples used, 4..64")
+      ->capture_default_str();
+  sub->add_option("--rbf-ridge", o.params.rbf_ridge,
+                  "rbf: ridge added to the kernel matrix diagonal (unitless)")
+      ->capture_default_str();
+  sub->add_option("--frame-gap", o.params.frame_gap,
+                  "Frames with a normal-covariance eigen-gap below this use a fixed tangent "
+                  "(unitless)")
+      ->capture_default_str();
+  sub->add_option("--orientation", o.orientation,
+                  "Normal orientation: auto (input nx,ny,nz if present, else centroid; "
+                  "viewpoint if --viewpoint is given), centroid (away from the centroid), "
+                  "viewpoint, input")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "centroid", "viewpoint", "input"}));
+  sub->add_option("--viewpoint", o.viewpoint,
+                  "Viewpoint X,Y,Z in absolute input coordinates (normals point towards it)")
+      ->expected(3)
+      ->delimiter(',');
+}
+
+void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary& extra,
+                  const std::string& command) {
+  if (!rep.notice.empty()) ctx.info(rep.notice);
+  Summary s = extra;
+  s.add("command", "command", command);
+  s.add("backend", "backend", rep.backend);
+  if (!rep.device.empty()) s.add("device", "device", rep.device);
+  s.add("points", "points", static_cast<std::uint64_t>(rep.points));
+  s.add("invalid", "invalid (untouched)", static_cast<std::uint64_t>(rep.invalid));
+  s.add("isolated", "isolated (< 4 in ball)", static_cast<std::uint64_t>(rep.isolated));
+  s.add("degenerate", "degenerate frames", static_cast<std::uint64_t>(rep.degenerate));
+  s.add("radius", "radius", rep.radius, "(length)");
+  s.add("sigma", "sigma", rep.sigma, "(length)");
+  s.add("octree_level", "octree level", static_cast<std::uint64_t>(rep.octree_level));
+  std::string text;
+  JsonWriter j;
+  j.begin_array();
+  for (const auto& st : rep.stages) {
+    if (!text.empty()) text += "\n";
+    text += st.name + ": " + fmt_short(st.seconds, 4) + " s";
+    if (st.device_seconds > 0) text += " (device " + fmt_short(st.device_seconds, 4) + " s)";
+    j.begin_object()
+        .key("name")
+        .value(st.name)
+        .key("seconds")
+        .value(st.seconds)
+        .key("device_seconds")
+        .value(st.device_seconds)
+        .end_object();
+  }
+  j.end_array();
+  s.add_raw("stages", "time per stage", text.empty() ? "-" : text, j.str());
+  s.add("total_seconds", "total", rep.total_seconds, "s");
+  if (ctx.json)
+    std::printf("%s\n", s.json().c_str());
+  else
+    s.print_text(stdout);
+}
+
+PointCloud read_input(const FilterOptions& o) {
+  return read_cloud(o.input);
+}
+
+void write_output(const CliContext& ctx, const FilterOptions& o, const PointCloud& cloud) {
+  WriteOptions wo;
+  wo.encoding = o.encoding;
+  wo.input_path = o.input;
+  print_dropped(ctx, write_cloud(o.output, cloud, wo));
+}
+
+}  // namespace simfilter::cli

@@ -1,0 +1,158 @@
+// test_pipeline_cli.cpp: the denoise, smooth, bilateral and similarity subcommands end to end.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <simfilter/denoise.hpp>
+#include <simfilter/io.hpp>
+
+#include "support/test_support.hpp"
+
+namespace {
+
+using namespace simfilter;
+namespace fs = std::filesystem;
+
+// A noisy cube with a colour and a label column, written as binary PLY.
+std::string write_input(const std::string& dir, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> face(0, 5);
+  std::normal_distribution<double> g(0.0, 0.01);
+  std::vector<double> x, y, z;
+  for (int i = 0; i < 3000; ++i) {
+    const int f = face(rng);
+    double p[3] = {u(rng), u(rng), u(rng)};
+    p[f / 2] = (f % 2) ? 1.0 : -1.0;
+    x.push_back(p[0] + g(rng));
+    y.push_back(p[1] + g(rng));
+    z.push_back(p[2] + g(rng));
+  }
+  PointCloud c = make_cloud(x, y, z);
+  Attribute label{"label", ScalarType::Int32, {}};
+  label.bytes.resize(c.size() * 4);
+  for (std::size_t i = 0; i < c.size(); ++i) label.set(i, static_cast<double>(i));
+  c.attributes.push_back(label);
+  const std::string path = dir + "/in.ply";
+  write_cloud(path, c);
+  return path;
+}
+
+TEST(PipelineCli, DenoiseWritesTheCloudAndPrintsTheReport) {
+  const std::string dir = simfilter_test::temp_dir();
+  const std::string in = write_input(dir, 11);
+  const std::string out = dir + "/out.ply";
+  std::string log;
+  ASSERT_EQ(simfilter_test::run_cli("denoise '" + in + "' -o '" + out +
+                                        "' --backend reference --dump smooth,weight_sum",
+                                    &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("radius"), std::string::npos) << log;
+  EXPECT_NE(log.find("similarity:"), std::string::npos) << log;  // time of the stage
+  const PointCloud a = read_cloud(in), b = read_cloud(out);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_NE(b.find("label"), nullptr);
+  ASSERT_NE(b.find("smooth_x"), nullptr);
+  ASSERT_NE(b.find("weight_sum"), nullptr);
+  EXPECT_EQ(b.find("label")->get(1234), 1234.0);
+  double moved = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    moved = std::max(moved, std::fabs(a.absolute(i, 0) - b.absolute(i, 0)));
+  EXPECT_GT(moved, 0.0);
+  EXPECT_LT(moved, 0.2);
+
+  // The same run through the library gives the same positions.
+  PointCloud c = read_cloud(in);
+  DenoiseParams p;
+  p.backend = Backend::Reference;
+  denoise(c, p);
+  // (The file holds float32 absolute coordinates: equal to float rounding.)
+  for (std::size_t i = 0; i < c.size(); ++i)
+    ASSERT_NEAR(c.absolute(i, 2), b.absolute(i, 2), 2e-7) << i;
+}
+
+TEST(PipelineCli, JsonReportAndOptions) {
+  const std::string dir = simfilter_test::temp_dir();
+  const std::string in = write_input(dir, 12);
+  std::string log;
+  ASSERT_EQ(simfilter_test::run_cli("--json -q denoise '" + in + "' -o '" + dir +
+                                        "/o.xyz' --backend reference --grid 3 --search 2 "
+                                        "--sigma 0.004 --mcm-iterations 4 --interpolation rbf "
+                                        "--descriptor-value graph --orientation viewpoint "
+                                        "--viewpoint 0,0,0 --passes 2 --radius 0.15",
+                                    &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("\"backend\":\"reference\""), std::string::npos) << log;
+  EXPECT_NE(log.find("\"sigma\":0.004"), std::string::npos) << log;
+  EXPECT_NE(log.find("\"radius\":0.15"), std::string::npos) << log;
+  EXPECT_NE(log.find("\"stages\":[{"), std::string::npos) << log;
+}
+
+TEST(PipelineCli, SimilarityWritesPropertyAndColours) {
+  const std::string dir = simfilter_test::temp_dir();
+  const std::string in = write_input(dir, 13);
+  const std::string out = dir + "/sim.ply";
+  std::string log;
+  ASSERT_EQ(simfilter_test::run_cli(
+                "-q similarity '" + in + "' --point 17 -o '" + out + "' --backend reference", &log),
+            0)
+      << log;
+  const PointCloud b = read_cloud(out);
+  const Attribute* s = b.find("similarity");
+  ASSERT_NE(s, nullptr);
+  ASSERT_NE(b.find("red"), nullptr);
+  ASSERT_NE(b.find("blue"), nullptr);
+  EXPECT_EQ(b.find("red")->type, ScalarType::UInt8);
+  EXPECT_EQ(s->get(17), 1.0);  // identical descriptor
+  EXPECT_EQ(b.find("red")->get(17), 255.0);
+  EXPECT_EQ(b.find("blue")->get(17), 0.0);
+  double lo = 1.0;
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    ASSERT_GE(s->get(i), 0.0);
+    ASSERT_LE(s->get(i), 1.0);
+    lo = std::min(lo, s->get(i));
+    EXPECT_EQ(b.absolute(i, 0), read_cloud(in).absolute(i, 0)) << i;  // positions untouched
+    if (i > 20) break;
+  }
+  EXPECT_LT(lo, 1.0);
+}
+
+TEST(PipelineCli, SmoothAndBilateralRun) {
+  const std::string dir = simfilter_test::temp_dir();
+  const std::string in = write_input(dir, 14);
+  std::string log;
+  for (const std::string cmd : {"smooth", "bilateral"}) {
+    const std::string out = dir + "/" + cmd + ".ply";
+    ASSERT_EQ(
+        simfilter_test::run_cli(cmd + " '" + in + "' -o '" + out + "' --backend reference", &log),
+        0)
+        << log;
+    EXPECT_EQ(read_cloud(out).size(), 3000u);
+  }
+}
+
+TEST(PipelineCli, ErrorsGiveExitCodesAndNoOutput) {
+  const std::string dir = simfilter_test::temp_dir();
+  const std::string in = write_input(dir, 15);
+  const std::string out = dir + "/never.ply";
+  std::string log;
+  EXPECT_EQ(simfilter_test::run_cli("denoise '" + in + "' -o '" + out + "' --grid 1", &log), 2)
+      << log;
+  EXPECT_EQ(simfilter_test::run_cli("denoise '" + in + "' -o '" + out + "' --dump colour", &log), 2)
+      << log;
+  EXPECT_NE(log.find("colour"), std::string::npos) << log;
+  EXPECT_EQ(
+      simfilter_test::run_cli("denoise '" + in + "' -o '" + out + "' --orientation input", &log), 2)
+      << log;
+  EXPECT_EQ(simfilter_test::run_cli("denoise '" + dir + "/missing.ply' -o '" + out + "'", &log), 3)
+      << log;
+  EXPECT_EQ(simfilter_test::run_cli("similarity '" + in + "' --point 3000 -o '" + out + "'", &log),
+            2)
+      << log;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
