@@ -11,18 +11,18 @@
 
 __kernel void bilateral_step(uint first, uint count, uint base, __global const float *px,
                              __global const float *py, __global const float *pz, SF_TREE_ARGS,
-                             float r2, int hw, float inv2d, float inv2n,
+                             float r, float inv2d, float inv2n,
                              __global float *ox, __global float *oy, __global float *oz,
                              __global uchar *flags) {
   uint g = get_global_id(0);
   if (g >= count) return;
+  const float r2 = r * r; /* as the host computes it */
   uint i = first + g;
   sf_vec3 p = sf_v3(px[i - base], py[i - base], pz[i - base]);
-  sf_block blk = sf_block_around(p.x, p.y, p.z, hw, grid_min_x, grid_min_y, grid_min_z,
-                                 grid_inv_cell, grid_dim);
+  sf_cells cl;
+  sf_ball_cells(p.x, p.y, p.z, r, SF_TREE_PASS, &cl);
   int ok = 0;
-  sf_vec3 n = sf_pca_normal(p, blk, px, py, pz, base, r2, cell_start, cell_count, cell_key,
-                            num_cells, &ok);
+  sf_vec3 n = sf_pca_normal(p, &cl, px, py, pz, base, r2, &ok);
   if (!ok) {
     ox[g] = p.x;
     oy[g] = p.y;
@@ -31,7 +31,7 @@ __kernel void bilateral_step(uint first, uint count, uint base, __global const f
     return;
   }
   float ws = 0.0f, acc = 0.0f;
-  SF_FOR_CELLS(blk, s0, s1) {
+  SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
       if (!(sf_dist2(p.x, p.y, p.z, q.x, q.y, q.z) <= r2)) continue;

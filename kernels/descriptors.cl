@@ -57,7 +57,7 @@ inline float sf_rbf(float ua, float ub, float wa, float wb, float inv2s2) {
 /* spacing = 2r / G; node i at -r + (i + 0.5) * spacing along t1 (t2 for j). */
 __kernel void descriptors(uint first, uint count, uint base, __global const float *sx,
                           __global const float *sy, __global const float *sz, SF_TREE_ARGS,
-                          float r, float r2, int hw, float spacing, float inv2s2, int value,
+                          float r, float spacing, float inv2s2, int value,
                           int rbf_samples, float ridge, __global const float *vx,
                           __global const float *vy, __global const float *vz,
                           __global const float *px, __global const float *py,
@@ -69,6 +69,7 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
                           __global float *t1z) {
   uint g = get_global_id(0);
   if (g >= count) return;
+  const float r2 = r * r; /* as the host computes it */
   uint i = first + g;
   uint li = i - base;
   sf_vec3 t1 = sf_v3(t1x_in[li], t1y_in[li], t1z_in[li]);
@@ -80,8 +81,8 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
     sf_vec3 ps = sf_v3(sx[li], sy[li], sz[li]);
     sf_vec3 n = sf_v3(nx[li], ny[li], nz[li]);
     sf_vec3 t2 = sf_cross(n, t1);
-    sf_block blk = sf_block_around(ps.x, ps.y, ps.z, hw, grid_min_x, grid_min_y, grid_min_z,
-                                   grid_inv_cell, grid_dim);
+    sf_cells cl;
+  sf_ball_cells(ps.x, ps.y, ps.z, r, SF_TREE_PASS, &cl);
     int solved = 0;
 #if RBF_SOLVE
     {
@@ -91,7 +92,7 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
       uint best[MAX_RBF_SAMPLES];
       int m = 0;
       const int cap = min(rbf_samples, MAX_RBF_SAMPLES);
-      SF_FOR_CELLS(blk, s0, s1) {
+      SF_FOR_CELL_LIST(cl, s0, s1) {
         for (uint s = s0; s < s1; ++s) {
           uint ls = s - base;
           float e2 = sf_dist2(sx[ls], sy[ls], sz[ls], ps.x, ps.y, ps.z);
@@ -141,7 +142,7 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
         sw[k] = 0.0f;
         swh[k] = 0.0f;
       }
-      SF_FOR_CELLS(blk, s0, s1) {
+      SF_FOR_CELL_LIST(cl, s0, s1) {
         for (uint s = s0; s < s1; ++s) {
           uint ls = s - base;
           if (!(sf_dist2(ps.x, ps.y, ps.z, sx[ls], sy[ls], sz[ls]) <= r2)) continue;

@@ -11,13 +11,13 @@
 
 /* Normals and flags are read at s - base (window), t1 and the output flags at i - first. */
 __kernel void frames(uint first, uint count, uint base, __global const float *px,
-                     __global const float *py, __global const float *pz, SF_TREE_ARGS, float r2,
-                     int hw, float frame_gap, __global const float *nx, __global const float *ny,
+                     __global const float *py, __global const float *pz, SF_TREE_ARGS, float r, float frame_gap, __global const float *nx, __global const float *ny,
                      __global const float *nz, __global const uchar *flags_in,
                      __global float *t1x, __global float *t1y, __global float *t1z,
                      __global uchar *flags_out) {
   uint g = get_global_id(0);
   if (g >= count) return;
+  const float r2 = r * r; /* as the host computes it */
   uint i = first + g;
   uint li = i - base;
   sf_vec3 n = sf_v3(nx[li], ny[li], nz[li]);
@@ -31,11 +31,11 @@ __kernel void frames(uint first, uint count, uint base, __global const float *px
     return;
   }
   sf_vec3 p = sf_v3(px[li], py[li], pz[li]);
-  sf_block blk = sf_block_around(p.x, p.y, p.z, hw, grid_min_x, grid_min_y, grid_min_z,
-                                 grid_inv_cell, grid_dim);
+  sf_cells cl;
+  sf_ball_cells(p.x, p.y, p.z, r, SF_TREE_PASS, &cl);
   uint k = 0;
   sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
-  SF_FOR_CELLS(blk, s0, s1) {
+  SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       uint ls = s - base;
       if (flags_in[ls] & SF_FLAG_ISOLATED) continue;
@@ -49,7 +49,7 @@ __kernel void frames(uint first, uint count, uint base, __global const float *px
   float inv = 1.0f / (float)k;
   sf_vec3 m = sf_scale(sum, inv);
   sf_sym3 C = sf_sym3_zero();
-  SF_FOR_CELLS(blk, s0, s1) {
+  SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       uint ls = s - base;
       if (flags_in[ls] & SF_FLAG_ISOLATED) continue;

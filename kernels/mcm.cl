@@ -14,15 +14,16 @@
 /* Inverse-density weight 1 / |B(p)| of every point, for the weighted MCM variant. */
 __kernel void ball_weights(uint first, uint count, uint base, __global const float *px,
                          __global const float *py, __global const float *pz, SF_TREE_ARGS,
-                         float r2, int hw, __global float *out_w) {
+                         float r, __global float *out_w) {
   uint g = get_global_id(0);
   if (g >= count) return;
+  const float r2 = r * r; /* as the host computes it */
   uint i = first + g;
   float x = px[i - base], y = py[i - base], z = pz[i - base];
-  sf_block blk = sf_block_around(x, y, z, hw, grid_min_x, grid_min_y, grid_min_z, grid_inv_cell,
-                                 grid_dim);
+  sf_cells cl;
+  sf_ball_cells(x, y, z, r, SF_TREE_PASS, &cl);
   uint k = 0;
-  SF_FOR_CELLS(blk, s0, s1) {
+  SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s)
       if (sf_dist2(x, y, z, px[s - base], py[s - base], pz[s - base]) <= r2) ++k;
   }
@@ -31,20 +32,20 @@ __kernel void ball_weights(uint first, uint count, uint base, __global const flo
 
 /* ball_w: the weights of ball_weights, read only when weighted != 0 (any buffer otherwise). */
 __kernel void mcm_step(uint first, uint count, uint base, __global const float *px,
-                       __global const float *py, __global const float *pz, SF_TREE_ARGS, float r2,
-                       int hw, int weighted, __global const float *ball_w, __global float *sx,
+                       __global const float *py, __global const float *pz, SF_TREE_ARGS, float r, int weighted, __global const float *ball_w, __global float *sx,
                        __global float *sy, __global float *sz, __global uchar *flags) {
   uint g = get_global_id(0);
   if (g >= count) return;
+  const float r2 = r * r; /* as the host computes it */
   uint i = first + g;
   float x = px[i - base], y = py[i - base], z = pz[i - base];
   sf_vec3 p = sf_v3(x, y, z);
-  sf_block blk = sf_block_around(x, y, z, hw, grid_min_x, grid_min_y, grid_min_z, grid_inv_cell,
-                                 grid_dim);
+  sf_cells cl;
+  sf_ball_cells(x, y, z, r, SF_TREE_PASS, &cl);
   uint k = 0;
   float wsum = 0.0f;
   sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
-  SF_FOR_CELLS(blk, s0, s1) {
+  SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
       if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
@@ -70,7 +71,7 @@ __kernel void mcm_step(uint first, uint count, uint base, __global const float *
   float inv = weighted ? 1.0f / wsum : 1.0f / (float)k;
   sf_vec3 m = sf_scale(sum, inv);
   sf_sym3 M = sf_sym3_zero();
-  SF_FOR_CELLS(blk, s0, s1) {
+  SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
       if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {

@@ -15,19 +15,19 @@
 
 __kernel void normals(uint first, uint count, uint base, __global const float *px,
                       __global const float *py, __global const float *pz, SF_TREE_ARGS,
-                      float r2, int hw, int mode, float ox, float oy, float oz,
+                      float r, int mode, float ox, float oy, float oz,
                       __global const float *inx, __global const float *iny,
                       __global const float *inz, __global float *nx, __global float *ny,
                       __global float *nz, __global uchar *flags) {
   uint g = get_global_id(0);
   if (g >= count) return;
+  const float r2 = r * r; /* as the host computes it */
   uint i = first + g;
   sf_vec3 p = sf_v3(px[i - base], py[i - base], pz[i - base]);
-  sf_block blk = sf_block_around(p.x, p.y, p.z, hw, grid_min_x, grid_min_y, grid_min_z,
-                                 grid_inv_cell, grid_dim);
+  sf_cells cl;
+  sf_ball_cells(p.x, p.y, p.z, r, SF_TREE_PASS, &cl);
   int ok = 0;
-  sf_vec3 n = sf_pca_normal(p, blk, px, py, pz, base, r2, cell_start, cell_count, cell_key,
-                            num_cells, &ok);
+  sf_vec3 n = sf_pca_normal(p, &cl, px, py, pz, base, r2, &ok);
   if (!ok) {
     flags[g] = (uchar)(flags[g] | SF_FLAG_ISOLATED);
   } else {

@@ -4,6 +4,7 @@
 #include "opencl/opencl_backend.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "common/sf_morton.h"
@@ -63,9 +64,8 @@ class OpenCLBackend final : public StageBackend {
   void mcm_step(const Octree& tree, const StageParams& p, Buffers& b) override {
     const std::size_t n = tree.num_points();
     if (n == 0) return;
-    const TreeBuffers t = upload_tree(tree);
+    const TreeBuffers t = ball_tree(tree, p.radius);
     const int hw = tree.halfwidth_for(p.radius);
-    const float r2 = p.radius * p.radius;
     const auto &X = tree.sorted_x(), &Y = tree.sorted_y(), &Z = tree.sorted_z();
     std::vector<float> weights;
     if (p.mcm_inverse_density) {
@@ -75,7 +75,7 @@ class OpenCLBackend final : public StageBackend {
         auto x = window(tree, X, bt), y = window(tree, Y, bt), z = window(tree, Z, bt);
         auto w = ctx_->buffer<float>(bt.count, CL_MEM_WRITE_ONLY);
         Kernel k = kernel("mcm.cl", "", "ball_weights");
-        Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << w;
+        Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << w;
         launch(k, bt.count);
         fetch(w, weights.data() + bt.first, bt.count);
       }
@@ -88,7 +88,7 @@ class OpenCLBackend final : public StageBackend {
       auto sx = out<float>(bt), sy = out<float>(bt), sz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       Kernel k = kernel("mcm.cl", "", "mcm_step");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << weighted << w
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << weighted << w
               << sx << sy << sz << fl;
       launch(k, bt.count);
       fetch(sx, b.sx.data() + bt.first, bt.count);
@@ -101,9 +101,8 @@ class OpenCLBackend final : public StageBackend {
   void normals(const Octree& tree, const StageParams& p, Buffers& b) override {
     const std::size_t n = tree.num_points();
     if (n == 0) return;
-    const TreeBuffers t = upload_tree(tree);
+    const TreeBuffers t = ball_tree(tree, p.radius);
     const int hw = tree.halfwidth_for(p.radius);
-    const float r2 = p.radius * p.radius;
     const cl_int mode = p.orientation == NormalOrientation::TowardsViewpoint ? 1
                         : p.orientation == NormalOrientation::InputNormals   ? 2
                                                                              : 0;
@@ -120,7 +119,7 @@ class OpenCLBackend final : public StageBackend {
       auto nx = out<float>(bt), ny = out<float>(bt), nz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       Kernel k = kernel("normals.cl", "", "normals");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << mode
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << mode
               << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny << inz
               << nx << ny << nz << fl;
       launch(k, bt.count);
@@ -134,9 +133,8 @@ class OpenCLBackend final : public StageBackend {
   void frames(const Octree& tree, const StageParams& p, Buffers& b) override {
     const std::size_t n = tree.num_points();
     if (n == 0) return;
-    const TreeBuffers t = upload_tree(tree);
+    const TreeBuffers t = ball_tree(tree, p.radius);
     const int hw = tree.halfwidth_for(p.radius);
-    const float r2 = p.radius * p.radius;
     // Flags are read for neighbours and written for the batch: keep the input intact.
     const std::vector<std::uint8_t> flags_in = b.flags;
     for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
@@ -148,7 +146,7 @@ class OpenCLBackend final : public StageBackend {
       auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
       auto fout = out<std::uint8_t>(bt);
       Kernel k = kernel("frames.cl", "", "frames");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << p.frame_gap
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << p.frame_gap
               << nx << ny << nz << fin << tx << ty << tz << fout;
       launch(k, bt.count);
       fetch(tx, b.t1x.data() + bt.first, bt.count);
@@ -162,9 +160,9 @@ class OpenCLBackend final : public StageBackend {
     const std::size_t n = tree.num_points();
     if (n == 0) return;
     if (p.grid < 2 || p.grid > kMaxGrid) throw ComputeError("descriptors: grid out of range");
-    const TreeBuffers t = upload_tree(tree);
+    const TreeBuffers t = ball_tree(tree, p.radius);
     const int hw = tree.halfwidth_for(p.radius);
-    const float r = p.radius, r2 = r * r;
+    const float r = p.radius;
     // The reference's constants, computed the same way.
     const float spacing = 2.0f * r / static_cast<float>(p.grid);
     const float width = p.rbf_width * spacing;
@@ -193,9 +191,9 @@ class OpenCLBackend final : public StageBackend {
       auto desc = ctx_->buffer<float>(bt.count * gg, CL_MEM_WRITE_ONLY);
       auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
       Kernel k = kernel("descriptors.cl", opts, "descriptors");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r << r2 << hw << spacing
-              << inv2s2 << value << samples << p.rbf_ridge << vx << vy << vz << px << py << pz << nx
-              << ny << nz << tix << tiy << tiz << fl << desc << tx << ty << tz;
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r << spacing << inv2s2
+              << value << samples << p.rbf_ridge << vx << vy << vz << px << py << pz << nx << ny
+              << nz << tix << tiy << tiz << fl << desc << tx << ty << tz;
       launch(k, bt.count);
       fetch(desc, b.desc.data() + static_cast<std::size_t>(bt.first) * gg, bt.count * gg);
       fetch(tx, b.t1x.data() + bt.first, bt.count);
@@ -247,9 +245,8 @@ class OpenCLBackend final : public StageBackend {
   void bilateral_step(const Octree& tree, const StageParams& p, Buffers& b) override {
     const std::size_t n = tree.num_points();
     if (n == 0) return;
-    const TreeBuffers t = upload_tree(tree);
+    const TreeBuffers t = ball_tree(tree, p.radius);
     const int hw = tree.halfwidth_for(p.radius);
-    const float r2 = p.radius * p.radius;
     const float inv2d = 1.0f / (2.0f * p.sigma_d * p.sigma_d);
     const float inv2n = 1.0f / (2.0f * p.sigma_n * p.sigma_n);
     for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
@@ -259,7 +256,7 @@ class OpenCLBackend final : public StageBackend {
       auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       Kernel k = kernel("bilateral.cl", "", "bilateral_step");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r2 << hw << inv2d << inv2n
+      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << inv2d << inv2n
               << ox << oy << oz << fl;
       launch(k, bt.count);
       fetch(ox, b.ox.data() + bt.first, bt.count);
@@ -281,6 +278,15 @@ class OpenCLBackend final : public StageBackend {
 
   void launch(const Kernel& k, std::size_t count) {
     device_seconds_ += ctx_->run(k, count, local_);
+  }
+
+  // The tree of a ball stage: the kernels keep the slot ranges of at most 3 cells per axis
+  // (sf_ball_cells), which the octree's level choice (cell edge > r with a margin) guarantees.
+  TreeBuffers ball_tree(const Octree& tree, float r) const {
+    const float rr = std::fabs(r) * (1.0f + 0x1p-20f);
+    if (tree.grid().dim > 1 && !(rr < tree.grid().cell))
+      throw ComputeError("OpenCL: the ball radius exceeds the octree's cell edge");
+    return upload_tree(tree);
   }
 
   TreeBuffers upload_tree(const Octree& tree) const {
