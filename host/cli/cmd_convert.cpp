@@ -12,21 +12,26 @@ namespace simfilter::cli {
 namespace {
 struct ConvertOptions {
   std::string input, output;
-  std::string format;         ///< both sides
-  std::string input_format;   ///< overrides format for the input
-  std::string output_format;  ///< overrides format for the output
+  std::string format;         ///< for a file whose extension is not recognised
+  std::string input_format;   ///< overrides the input's extension
+  std::string output_format;  ///< overrides the output's extension
   std::string encoding;
   bool in_place = false;
 };
 
 void run_convert(const ConvertOptions& o, CliContext& ctx) {
   const auto t0 = std::chrono::steady_clock::now();
+  // --format names the format of whichever file has no recognised extension;
+  // --input-format / --output-format override the extension of one side.
+  const Format both = parse_format_option(o.format, "format");
   ReadOptions ro;
-  ro.format =
-      parse_format_option(o.input_format.empty() ? o.format : o.input_format, "input format");
+  ro.format = parse_format_option(o.input_format, "input format");
+  if (ro.format == Format::Unknown && format_from_extension(o.input) == Format::Unknown)
+    ro.format = both;
   WriteOptions wo;
-  wo.format =
-      parse_format_option(o.output_format.empty() ? o.format : o.output_format, "output format");
+  wo.format = parse_format_option(o.output_format, "output format");
+  if (wo.format == Format::Unknown && format_from_extension(o.output) == Format::Unknown)
+    wo.format = both;
   wo.encoding = o.encoding;
   wo.in_place = o.in_place;
   wo.input_path = o.input;

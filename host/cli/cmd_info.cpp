@@ -22,25 +22,36 @@ struct InfoOptions {
 };
 
 /// Nearest distinct neighbour distance of up to `sample` points (fixed seed), on a uniform grid
-/// of about one point per cell; exact for each sampled point. Returns {mean, median}.
+/// of about two points per cell over the distinct finite points. Returns {mean, median}.
 std::pair<double, double> spacing_estimate(const PointCloud& c, std::size_t sample) {
-  std::vector<std::uint32_t> idx;
-  for (std::size_t i = 0; i < c.size(); ++i)
-    if (c.valid(i)) idx.push_back(static_cast<std::uint32_t>(i));
-  if (idx.size() < 2) return {NAN, NAN};
-  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-  const std::vector<float>* p[3] = {&c.x, &c.y, &c.z};
-  for (auto i : idx)
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], (*p[a])[i]);
-      hi[a] = std::max(hi[a], (*p[a])[i]);
+  struct P {
+    float x, y, z;
+    bool operator<(const P& o) const {
+      return x < o.x || (x == o.x && (y < o.y || (y == o.y && z < o.z)));
     }
+    bool operator==(const P& o) const { return x == o.x && y == o.y && z == o.z; }
+  };
+  std::vector<P> pts;
+  pts.reserve(c.size());
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (c.valid(i)) pts.push_back({c.x[i], c.y[i], c.z[i]});
+  // Exact duplicates (some scanners store points twice) would give a zero spacing.
+  std::sort(pts.begin(), pts.end());
+  pts.erase(std::unique(pts.begin(), pts.end()), pts.end());
+  if (pts.size() < 2) return {NAN, NAN};
+  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
+  for (const P& p : pts) {
+    const float v[3] = {p.x, p.y, p.z};
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], v[a]);
+      hi[a] = std::max(hi[a], v[a]);
+    }
+  }
   double ext[3], vol = 1.0;
   int dims = 0;
   const double diag =
       std::sqrt(double(hi[0] - lo[0]) * (hi[0] - lo[0]) + double(hi[1] - lo[1]) * (hi[1] - lo[1]) +
                 double(hi[2] - lo[2]) * (hi[2] - lo[2]));
-  if (!(diag > 0)) return {0.0, 0.0};
   for (int a = 0; a < 3; ++a) {
     ext[a] = hi[a] - lo[a];
     if (ext[a] > 1e-6 * diag) {
@@ -49,45 +60,51 @@ std::pair<double, double> spacing_estimate(const PointCloud& c, std::size_t samp
     }
   }
   // Cell edge for about two points per cell in the occupied dimensions (surfaces: ~2D).
-  const double h = std::max(std::pow(vol / idx.size() * 2.0, 1.0 / std::max(dims, 1)), diag * 1e-7);
-  const auto dim = [&](int a) { return static_cast<std::int64_t>(ext[a] / h) + 1; };
-  const std::int64_t nx = dim(0), ny = dim(1), nz = dim(2);
-  auto cell_of = [&](std::uint32_t i, int a) {
-    return std::min<std::int64_t>(static_cast<std::int64_t>(((*p[a])[i] - lo[a]) / h), dim(a) - 1);
+  const double h = std::max(std::pow(vol / pts.size() * 2.0, 1.0 / std::max(dims, 1)), diag * 1e-6);
+  std::int64_t dim[3];
+  for (int a = 0; a < 3; ++a)
+    dim[a] = std::min<std::int64_t>(static_cast<std::int64_t>(ext[a] / h) + 1, 1 << 20);
+  auto cell = [&](float v, int a) {
+    return std::min<std::int64_t>(static_cast<std::int64_t>((v - lo[a]) / h), dim[a] - 1);
   };
   auto key = [&](std::int64_t cx, std::int64_t cy, std::int64_t cz) {
-    return static_cast<std::uint64_t>((cz * ny + cy) * nx + cx);
+    return static_cast<std::uint64_t>((cz * dim[1] + cy) * dim[0] + cx);
   };
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> cells(idx.size());
-  for (std::size_t k = 0; k < idx.size(); ++k)
-    cells[k] = {key(cell_of(idx[k], 0), cell_of(idx[k], 1), cell_of(idx[k], 2)), idx[k]};
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> cells(pts.size());
+  for (std::size_t k = 0; k < pts.size(); ++k)
+    cells[k] = {key(cell(pts[k].x, 0), cell(pts[k].y, 1), cell(pts[k].z, 2)),
+                static_cast<std::uint32_t>(k)};
   std::sort(cells.begin(), cells.end());
   std::mt19937_64 rng(0x5eed5eedULL);
-  std::vector<std::uint32_t> pick = idx;
+  std::vector<std::uint32_t> pick(pts.size());
+  for (std::size_t k = 0; k < pick.size(); ++k) pick[k] = static_cast<std::uint32_t>(k);
   if (pick.size() > sample) {
     std::shuffle(pick.begin(), pick.end(), rng);
     pick.resize(sample);
   }
   std::vector<double> d;
   d.reserve(pick.size());
+  const std::int64_t max_ring = 32;  // beyond that the point is isolated: not counted
   for (auto i : pick) {
-    const std::int64_t cx = cell_of(i, 0), cy = cell_of(i, 1), cz = cell_of(i, 2);
+    const P& p = pts[i];
+    const std::int64_t cx = cell(p.x, 0), cy = cell(p.y, 1), cz = cell(p.z, 2);
     double best = INFINITY;
-    // Grow the searched block ring by ring until the best distance is within the block.
-    for (std::int64_t r = 1; r <= std::max({nx, ny, nz}); ++r) {
-      for (std::int64_t z = std::max<std::int64_t>(0, cz - r); z <= std::min(nz - 1, cz + r); ++z)
-        for (std::int64_t y = std::max<std::int64_t>(0, cy - r); y <= std::min(ny - 1, cy + r); ++y)
-          for (std::int64_t x = std::max<std::int64_t>(0, cx - r); x <= std::min(nx - 1, cx + r);
-               ++x) {
+    // Grow the searched block ring by ring until the best distance lies inside it.
+    for (std::int64_t r = 1; r <= max_ring; ++r) {
+      for (std::int64_t z = std::max<std::int64_t>(0, cz - r); z <= std::min(dim[2] - 1, cz + r);
+           ++z)
+        for (std::int64_t y = std::max<std::int64_t>(0, cy - r); y <= std::min(dim[1] - 1, cy + r);
+             ++y)
+          for (std::int64_t x = std::max<std::int64_t>(0, cx - r);
+               x <= std::min(dim[0] - 1, cx + r); ++x) {
             const bool ring =
                 std::abs(z - cz) == r || std::abs(y - cy) == r || std::abs(x - cx) == r;
             if (r > 1 && !ring) continue;
             const std::uint64_t k = key(x, y, z);
             auto it = std::lower_bound(cells.begin(), cells.end(), std::make_pair(k, 0u));
             for (; it != cells.end() && it->first == k; ++it) {
-              const std::uint32_t j = it->second;
-              const double dx = double(c.x[j]) - c.x[i], dy = double(c.y[j]) - c.y[i],
-                           dz = double(c.z[j]) - c.z[i];
+              const P& q = pts[it->second];
+              const double dx = double(q.x) - p.x, dy = double(q.y) - p.y, dz = double(q.z) - p.z;
               const double dd = dx * dx + dy * dy + dz * dz;
               if (dd > 0 && dd < best) best = dd;
             }
@@ -96,7 +113,7 @@ std::pair<double, double> spacing_estimate(const PointCloud& c, std::size_t samp
     }
     if (std::isfinite(best)) d.push_back(std::sqrt(best));
   }
-  if (d.empty()) return {0.0, 0.0};
+  if (d.empty()) return {NAN, NAN};
   double mean = 0;
   for (double v : d) mean += v;
   mean /= d.size();

@@ -163,7 +163,7 @@ void write_off(const std::string& path, const PointCloud& c, WriteReport& rep) {
   }
   std::vector<double> pos[3];
   output_coords(c, pos[0], pos[1], pos[2]);
-  const bool f32 = all_float_exact(pos[0]) && all_float_exact(pos[1]) && all_float_exact(pos[2]);
+  // Shortest double text: reads back as the same double (float text would not, as a double).
   const std::size_t nf = start.size() - 1;
   AtomicFile out(path);
   std::string buf = "OFF\n" + std::to_string(c.size()) + " " + std::to_string(nf) + " " +
@@ -171,10 +171,7 @@ void write_off(const std::string& path, const PointCloud& c, WriteReport& rep) {
   for (std::size_t i = 0; i < c.size(); ++i) {
     for (int a = 0; a < 3; ++a) {
       if (a) buf += ' ';
-      if (f32)
-        append_float(buf, static_cast<float>(pos[a][i]));
-      else
-        append_double(buf, pos[a][i]);
+      append_double(buf, pos[a][i]);
     }
     buf += '\n';
     out.flush_if_large(buf);

@@ -159,7 +159,7 @@ void write_xyz(const std::string& path, const PointCloud& c, WriteReport& rep) {
 
   std::vector<double> pos[3];
   output_coords(c, pos[0], pos[1], pos[2]);
-  const bool f32 = all_float_exact(pos[0]) && all_float_exact(pos[1]) && all_float_exact(pos[2]);
+  // Shortest double text: reads back as the same double (float text would not, as a double).
   AtomicFile out(path);
   std::string buf;
   if (count_line) buf += std::to_string(c.size()) + "\n";
@@ -186,14 +186,15 @@ void write_xyz(const std::string& path, const PointCloud& c, WriteReport& rep) {
   for (std::size_t i = 0; i < c.size(); ++i) {
     for (int a = 0; a < 3; ++a) {
       if (a) buf += sep;
-      if (f32)
-        append_float(buf, static_cast<float>(pos[a][i]));
-      else
-        append_double(buf, pos[a][i]);
+      append_double(buf, pos[a][i]);
     }
     for (const auto& at : c.attributes) {
       buf += sep;
-      append_scalar(buf, at.type, at.bytes.data() + i * scalar_size(at.type));
+      // Text columns read back as float64: print float32 values as the doubles they are.
+      if (at.type == ScalarType::Float32)
+        append_double(buf, at.get(i));
+      else
+        append_scalar(buf, at.type, at.bytes.data() + i * scalar_size(at.type));
     }
     buf += '\n';
     out.flush_if_large(buf);
