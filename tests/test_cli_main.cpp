@@ -1,5 +1,5 @@
 // test_cli_main.cpp: the simfilter command line: exit codes, --help/--version, --json,
-// format flags, input protection, the denoise refusal.
+// format flags, input protection.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -41,7 +41,7 @@ TEST(Cli, ExitCodesAndHelp) {
   EXPECT_NE(out.find("Exit codes: 0 success, 2 usage error"), std::string::npos) << out;
   EXPECT_NE(out.find("3 input/output error"), std::string::npos) << out;
   EXPECT_NE(out.find("4 compute or device error"), std::string::npos) << out;
-  for (const char* sub : {"info", "convert", "denoise"}) {
+  for (const char* sub : {"info", "convert"}) {
     EXPECT_EQ(run_cli(std::string(sub) + " --help", &out), 0) << sub;
     EXPECT_NE(out.find(sub), std::string::npos) << out;
   }
@@ -52,15 +52,6 @@ TEST(Cli, ExitCodesAndHelp) {
   EXPECT_NE(out.find(SIMFILTER_VERSION), std::string::npos) << out;
   EXPECT_EQ(run_cli("info /nonexistent/file.ply", &out), 3);
   EXPECT_NE(out.find("/nonexistent/file.ply: cannot open"), std::string::npos) << out;
-}
-
-TEST(Cli, DenoiseRefusesAndWritesNothing) {
-  const std::string dir = simfilter_test::temp_dir();
-  const std::string in = small_ply(dir), out = (fs::path(dir) / "o.ply").string();
-  std::string text;
-  EXPECT_EQ(run_cli("denoise " + q(in) + " -o " + q(out), &text), 2);
-  EXPECT_NE(text.find("not built yet"), std::string::npos) << text;
-  EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(Cli, InfoTextAndJson) {
