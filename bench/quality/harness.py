@@ -236,16 +236,6 @@ def run_cgal(peer, case, method, k=30, angle=None, iters=3, orient="gt"):
     if method == "bilateral":
         cmd += ["--angle", fmt_num(angle), "--iters", str(iters), "--orient", orient]
     dt, _ = _run(cmd)
-    if post:
-        out2 = out + ".post.xyz"
-        cmd2 = ([cli, "bilateral", out, "-o", out2] if os.path.basename(cli) == "simfilter"
-                else [cli, "bilateral", out, out2])
-        cmd2 += ["--radius", fmt_num(o["radius"]), "--sigma-n", fmt_num(post * case.noise_std),
-                 "--iterations", str(post_it), "--threads", str(threads)]
-        dt2, _ = _run(cmd2)
-        os.replace(out2, out)
-        dt += dt2
-        cmd = cmd + ["&&"] + cmd2
     pts = read_xyz(out)
     os.remove(out)
     return case.metrics(pts), dt, cmd
