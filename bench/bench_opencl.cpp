@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <memory>
 #include <random>
 #include <simfilter/cloud.hpp>
 #include <simfilter/denoise.hpp>
@@ -42,10 +43,12 @@ double cpu_seconds() {
 }
 
 simfilter::DenoiseReport run(const simfilter::PointCloud& in, simfilter::Backend backend,
+                             const std::shared_ptr<simfilter::ComputeContext>& context,
                              double* wall, double* cpu) {
   simfilter::PointCloud c = in;
   simfilter::DenoiseParams p;
   p.backend = backend;
+  p.context = context;
   const auto t0 = Clock::now();
   const double c0 = cpu_seconds();
   simfilter::DenoiseReport r = simfilter::denoise(c, p);
@@ -74,13 +77,14 @@ double stage_sum(const simfilter::DenoiseReport& r, bool kernel_stages_only) {
 void bench(const std::string& name, const simfilter::PointCloud& cloud) {
   std::printf("%s: %zu points\n", name.c_str(), cloud.size());
   double w_ref = 0, w_cold = 0, w_warm = 0, c_ref = 0, c_cold = 0, c_warm = 0;
-  const auto rr = run(cloud, simfilter::Backend::Reference, &w_ref, &c_ref);
+  const auto rr = run(cloud, simfilter::Backend::Reference, nullptr, &w_ref, &c_ref);
   print_report("reference", rr, w_ref, c_ref);
-  // The first OpenCL run compiles the kernels (PoCL keeps a binary cache on disk); the second
-  // is the steady state.
-  const auto rc = run(cloud, simfilter::Backend::OpenCL, &w_cold, &c_cold);
+  // The first OpenCL run opens the device and compiles the kernels (PoCL also keeps a binary
+  // cache on disk); the second reuses that context, as a caller keeping it would.
+  const auto context = simfilter::make_compute_context();
+  const auto rc = run(cloud, simfilter::Backend::OpenCL, context, &w_cold, &c_cold);
   print_report("opencl(1)", rc, w_cold, c_cold);
-  const auto rw = run(cloud, simfilter::Backend::OpenCL, &w_warm, &c_warm);
+  const auto rw = run(cloud, simfilter::Backend::OpenCL, context, &w_warm, &c_warm);
   print_report("opencl(2)", rw, w_warm, c_warm);
   std::printf(
       "  speed ratio reference / opencl (wall): whole run %.2f (first run %.2f), kernel "

@@ -78,6 +78,7 @@ TEST_P(EndToEnd, DenoiseAgrees) {
   p.backend = simfilter::Backend::Reference;
   const simfilter::DenoiseReport rr = simfilter::denoise(ref, p);
   p.backend = simfilter::Backend::OpenCL;
+  p.context = shared_compute_context();  // kernels compiled once per test binary
   const simfilter::DenoiseReport ro = simfilter::denoise(ocl, p);
   EXPECT_EQ(rr.backend, "reference");
   EXPECT_EQ(ro.backend, "opencl");
@@ -101,6 +102,7 @@ TEST_P(EndToEnd, SmoothAndBilateralAgree) {
   p.backend = simfilter::Backend::Reference;
   const simfilter::DenoiseReport rr = simfilter::smooth(ref, p);
   p.backend = simfilter::Backend::OpenCL;
+  p.context = shared_compute_context();
   simfilter::smooth(ocl, p);
   compare_outputs(ref, ocl, rr.radius, c_.cloud.name + " smooth (mcm)");
 
@@ -110,8 +112,32 @@ TEST_P(EndToEnd, SmoothAndBilateralAgree) {
   bp.backend = simfilter::Backend::Reference;
   const simfilter::DenoiseReport br = simfilter::bilateral(bref, bp);
   bp.backend = simfilter::Backend::OpenCL;
+  bp.context = shared_compute_context();
   simfilter::bilateral(bocl, bp);
   compare_outputs(bref, bocl, br.radius, c_.cloud.name + " bilateral");
+}
+
+// A kept context compiles each program once: a second run builds nothing, and gives the same bits.
+TEST(EndToEndContext, ReusedContextCompilesOnce) {
+  OCL_REQUIRE_DEVICE();
+  auto ctx = simfilter::make_compute_context(shared_context()->device().selector());
+  const Cloud c = noisy_cube(3000, 0.01f, 9);
+  simfilter::DenoiseParams p;
+  p.backend = simfilter::Backend::OpenCL;
+  p.context = ctx;
+  simfilter::PointCloud a = to_cloud(c), b = a;
+  const auto ra = simfilter::denoise(a, p);
+  const int builds = ctx->cl->builds();
+  EXPECT_GE(builds, 5);  // mcm, normals, frames, descriptors, similarity
+  const auto rb = simfilter::denoise(b, p);
+  EXPECT_EQ(ctx->cl->builds(), builds);
+  EXPECT_EQ(ra.device, rb.device);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  EXPECT_EQ(a.z, b.z);
+  // Backend::Reference ignores the context.
+  p.backend = simfilter::Backend::Reference;
+  EXPECT_EQ(simfilter::denoise(b, p).backend, "reference");
 }
 
 INSTANTIATE_TEST_SUITE_P(Clouds, EndToEnd,

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "common/sf_geom.h"
+#include "opencl/compute_context.hpp"
 #include "opencl/context.hpp"
 #include "opencl/opencl_backend.hpp"
 #include "pipeline/stages.hpp"
@@ -33,6 +34,13 @@ inline std::shared_ptr<simfilter::ocl::Context> shared_context() {
   static std::shared_ptr<simfilter::ocl::Context> ctx = [] {
     return simfilter::ocl::list_devices().empty() ? nullptr : simfilter::ocl::Context::create();
   }();
+  return ctx;
+}
+
+// The same context as the public handle DenoiseParams::context takes.
+inline std::shared_ptr<simfilter::ComputeContext> shared_compute_context() {
+  static std::shared_ptr<simfilter::ComputeContext> ctx =
+      shared_context() ? std::make_shared<simfilter::ComputeContext>(shared_context()) : nullptr;
   return ctx;
 }
 

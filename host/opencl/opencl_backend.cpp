@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "common/sf_morton.h"
+#include "opencl/compute_context.hpp"
 #include "opencl/context.hpp"
 
 namespace simfilter::pipeline {
@@ -468,6 +469,10 @@ std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device) {
   return make_opencl_backend(ocl::Context::create(device));
 }
 
+std::unique_ptr<StageBackend> make_opencl_backend(const ComputeContext& context) {
+  return make_opencl_backend(context.cl);
+}
+
 std::unique_ptr<StageBackend> make_opencl_backend(std::shared_ptr<ocl::Context> context,
                                                   const OpenCLTuning& tuning) {
   if (!context) throw ComputeError("OpenCL backend: no context");
@@ -475,3 +480,11 @@ std::unique_ptr<StageBackend> make_opencl_backend(std::shared_ptr<ocl::Context> 
 }
 
 }  // namespace simfilter::pipeline
+
+namespace simfilter {
+
+std::shared_ptr<ComputeContext> make_compute_context(const std::string& device) {
+  return std::make_shared<ComputeContext>(ocl::Context::create(device));
+}
+
+}  // namespace simfilter

@@ -7,9 +7,12 @@
 
 #include "pipeline/stages.hpp"
 
-namespace simfilter::ocl {
+namespace simfilter {
+class ComputeContext;
+namespace ocl {
 class Context;
 }
+}  // namespace simfilter
 
 namespace simfilter::pipeline {
 
@@ -44,6 +47,9 @@ bool opencl_available();
 
 /// Backend on the device `device` selects (see ocl::select_device). Throws ComputeError.
 std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device);
+
+/// Backend on the device of a public ComputeContext (its compiled programs are reused).
+std::unique_ptr<StageBackend> make_opencl_backend(const ComputeContext& context);
 
 /// Backend on an existing context: its compiled programs are reused, so a caller that keeps the
 /// context across runs compiles each kernel once.

@@ -56,8 +56,10 @@ class Run {
 };
 
 std::unique_ptr<StageBackend> choose_backend(Backend which, const std::string& device,
+                                             const std::shared_ptr<ComputeContext>& context,
                                              DenoiseReport& report) {
 #ifdef SIMFILTER_PIPELINE_OPENCL
+  if (context && which != Backend::Reference) return make_opencl_backend(*context);
   if (which == Backend::OpenCL) return make_opencl_backend(device);
   if (which == Backend::Auto) {
     if (opencl_available()) return make_opencl_backend(device);
@@ -65,6 +67,7 @@ std::unique_ptr<StageBackend> choose_backend(Backend which, const std::string& d
   }
 #else
   (void)device;
+  (void)context;
   if (which == Backend::OpenCL)
     throw ComputeError("this build of simfilter has no OpenCL backend (use --backend reference)");
   if (which == Backend::Auto)
@@ -359,8 +362,9 @@ struct Setup {
 };
 
 void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& device,
-           double radius, int neighbors, const ProgressFn& progress) {
-  s.backend = choose_backend(which, device, s.report);
+           const std::shared_ptr<ComputeContext>& context, double radius, int neighbors,
+           const ProgressFn& progress) {
+  s.backend = choose_backend(which, device, context, s.report);
   s.report.backend = s.backend->name();
   s.report.device = s.backend->device();
   s.report.points = cloud.size();
@@ -385,10 +389,16 @@ void finish(Setup& s, const ProgressFn& progress, const char* last_stage) {
 
 using namespace pipeline;
 
+#ifndef SIMFILTER_PIPELINE_OPENCL
+std::shared_ptr<ComputeContext> make_compute_context(const std::string&) {
+  throw ComputeError("this build of simfilter has no OpenCL backend");
+}
+#endif
+
 DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const DumpFields& dump) {
   validate(params);
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors, params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {  // nothing can be fitted: every valid point stays
     s.report.isolated = s.valid.index.size();
     finish(s, params.progress, "radius");
@@ -438,7 +448,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
 DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
   validate(params);
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors, params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {
     s.report.isolated = s.valid.index.size();
     finish(s, params.progress, "radius");
@@ -474,7 +484,7 @@ DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
   if (params.iterations < 1 || params.iterations > 1000)
     throw UsageError("iterations must be in [1, 1000]");
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors, params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {
     s.report.isolated = s.valid.index.size();
     finish(s, params.progress, "radius");
@@ -543,7 +553,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   if (!cloud.valid(index))
     throw UsageError("point " + std::to_string(index) + " has a non-finite coordinate");
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.radius, params.neighbors, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors, params.progress);
   std::vector<float> out(cloud.size(), 0.f);
   if (s.valid.index.size() < SF_MIN_BALL)
     throw UsageError("the cloud has fewer than 4 valid points: no descriptors");

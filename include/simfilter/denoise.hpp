@@ -3,6 +3,7 @@
 #include <array>
 #include <cstddef>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,16 @@ enum class NormalOrientation {
   InputNormals       ///< agree with input normals; error if the file has none
 };
 
+/// An opened OpenCL device with its compiled kernels. Keep one and pass it in
+/// DenoiseParams::context / BilateralParams::context to run many calls without opening the
+/// device and compiling the kernels each time. Thread-safe; opaque.
+class ComputeContext;
+
+/// Opens the device `device` selects ("P:D" index or a name substring; "" = SIMFILTER_DEVICE,
+/// else the first GPU, else the first device). Throws ComputeError when there is none or the
+/// build has no OpenCL backend.
+std::shared_ptr<ComputeContext> make_compute_context(const std::string& device = "");
+
 /// Progress callback: stage name and fraction done in [0, 1]. Return false to cancel
 /// (the call then throws simfilter::Cancelled and leaves the cloud unchanged).
 using ProgressFn = std::function<bool(const std::string& stage, double fraction)>;
@@ -58,6 +69,8 @@ struct DenoiseParams {
   int passes = 1;             ///< whole-filter passes (>1: sigma re-estimated each pass)
   Backend backend = Backend::Auto;
   std::string device;         ///< OpenCL device selector ("" = first GPU, else first device)
+  std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
+                                            ///< ignored); null = open one for this call
   int threads = 0;            ///< host threads, 0 = all
   ProgressFn progress;        ///< optional
 };
@@ -73,6 +86,7 @@ struct BilateralParams {
   NormalOrientation orientation = NormalOrientation::Auto;
   Backend backend = Backend::Auto;
   std::string device;
+  std::shared_ptr<ComputeContext> context;  ///< as DenoiseParams::context
   int threads = 0;
   ProgressFn progress;
 };
