@@ -313,4 +313,47 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
   EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
 }
 
+TEST(PipelineInvariants, AutoOrientationFollowsInputNormals) {
+  // A noisy sphere whose file normals point inwards: Auto must follow them; AwayFromCentroid
+  // must point outwards.
+  const std::uint64_t seed = 909;
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<double> x, y, z;
+  std::vector<float> nx, ny, nz;
+  for (int i = 0; i < 5000; ++i) {
+    double p[3] = {g(rng), g(rng), g(rng)};
+    const double l = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    for (double& v : p) v /= l;
+    x.push_back(p[0] + 0.003 * g(rng));
+    y.push_back(p[1] + 0.003 * g(rng));
+    z.push_back(p[2] + 0.003 * g(rng));
+    nx.push_back(static_cast<float>(-p[0]));
+    ny.push_back(static_cast<float>(-p[1]));
+    nz.push_back(static_cast<float>(-p[2]));
+  }
+  PointCloud c = make_cloud(x, y, z);
+  for (auto [name, v] : {std::pair{"nx", &nx}, std::pair{"ny", &ny}, std::pair{"nz", &nz}}) {
+    Attribute a{name, ScalarType::Float32, {}};
+    a.bytes.resize(v->size() * 4);
+    std::memcpy(a.bytes.data(), v->data(), a.bytes.size());
+    c.attributes.push_back(a);
+  }
+  DumpFields dump;
+  dump.normal = true;
+  for (NormalOrientation o : {NormalOrientation::Auto, NormalOrientation::AwayFromCentroid}) {
+    PointCloud d = c;
+    DenoiseParams p = reference_params();
+    p.orientation = o;
+    denoise(d, p, dump);
+    const double sign = o == NormalOrientation::Auto ? 1.0 : -1.0;
+    for (std::size_t i = 0; i < d.size(); ++i) {
+      const double dot = d.find("n_x")->get(i) * nx[i] + d.find("n_y")->get(i) * ny[i] +
+                         d.find("n_z")->get(i) * nz[i];
+      ASSERT_GT(sign * dot, 0.9) << "seed " << seed << " point " << i;
+    }
+    EXPECT_EQ(d.find("nx")->bytes, c.find("nx")->bytes);  // the input normals pass through
+  }
+}
+
 }  // namespace

@@ -103,4 +103,36 @@ TEST(PipelineQuality, NoisyCubeBeatsSmoothAndBilateral) {
   EXPECT_LT(ours.all, bil.all) << "seed " << seed;
 }
 
+// Every variant the CLI offers must still denoise: RMSE at least halved on a smaller cube.
+struct Variant {
+  const char* name;
+  void (*apply)(DenoiseParams&);
+};
+
+class PipelineVariants : public ::testing::TestWithParam<Variant> {};
+
+TEST_P(PipelineVariants, HalvesTheRmseOnASmallNoisyCube) {
+  const std::uint64_t seed = 77;
+  const NoisyCube cube = make_noisy_cube(20000, seed);
+  DenoiseParams p;
+  p.backend = Backend::Reference;
+  GetParam().apply(p);
+  PointCloud c = cube.cloud;
+  denoise(c, p);
+  const double before = rmse(cube, cube.cloud).all, after = rmse(cube, c).all;
+  EXPECT_LT(after, 0.5 * before) << GetParam().name << " seed " << seed;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cube, PipelineVariants,
+    ::testing::Values(
+        Variant{"rbf", [](DenoiseParams& p) { p.interpolation = Interpolation::RbfSolve; }},
+        Variant{"graph",
+                [](DenoiseParams& p) { p.descriptor_value = DescriptorValue::HeightOfGraph; }},
+        Variant{"inverse_density", [](DenoiseParams& p) { p.mcm_inverse_density = true; }},
+        Variant{"grid3", [](DenoiseParams& p) { p.grid = 3; }},
+        Variant{"two_passes", [](DenoiseParams& p) { p.passes = 2; }},
+        Variant{"search2", [](DenoiseParams& p) { p.search = 2; }}),
+    [](const ::testing::TestParamInfo<Variant>& i) { return std::string(i.param.name); });
+
 }  // namespace

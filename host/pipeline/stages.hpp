@@ -44,7 +44,7 @@ struct StageParams {
   Interpolation interpolation = Interpolation::NormalizedGaussian;
   float rbf_width = 1.f;    ///< kernel width s = rbf_width * 2r/G
   int rbf_samples = 32;     ///< RbfSolve: nearest samples kept (<= kMaxRbfSamples)
-  float rbf_ridge = 1e-3f;  ///< RbfSolve: ridge added to the kernel matrix diagonal (unitless)
+  float rbf_ridge = 0.1f;   ///< RbfSolve: ridge added to the kernel matrix diagonal (unitless)
   float frame_gap = 1e-6f;  ///< degenerate frame if lambda1 - lambda2 < frame_gap (unitless)
   bool mcm_inverse_density = false;  ///< MCM: weight neighbours by 1 / their own ball count
   /// Resolved orientation: AwayFromCentroid, TowardsViewpoint or InputNormals (never Auto).

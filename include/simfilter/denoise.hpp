@@ -60,7 +60,8 @@ struct DenoiseParams {
   Interpolation interpolation = Interpolation::NormalizedGaussian;
   double rbf_width = 1.0;     ///< interpolation kernel width, in grid spacings (2r / grid)
   int rbf_samples = 32;       ///< RbfSolve: nearest samples in the system (4..64)
-  double rbf_ridge = 1e-3;    ///< RbfSolve: ridge added to the unit kernel diagonal (unitless)
+  double rbf_ridge = 0.1;     ///< RbfSolve: ridge added to the unit kernel diagonal (unitless;
+                              ///< 1e-3 interpolates the noise itself)
   double frame_gap = 1e-6;    ///< frame degenerate if the normal-covariance eigen-gap is below
                               ///< this (unitless: normals are unit vectors)
   bool mcm_inverse_density = false;  ///< MCM weights 1 / (neighbour's ball count), as CGAL
