@@ -183,6 +183,7 @@ std::vector<float> descriptor_of(const std::function<float(float, float)>& f, In
   rig.sp.grid = grid;
   rig.sp.interpolation = it;
   rig.sp.rbf_samples = kMaxRbfSamples;
+  rig.sp.rbf_ridge = 1e-3f;  // noise-free fields: a small ridge, so the solve interpolates
   rig.sp.orientation = NormalOrientation::TowardsViewpoint;
   rig.sp.orient_point[2] = 10.f;
   std::vector<float> x, y, z;
