@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <limits>
 #include <random>
+#include <type_traits>
 
 namespace simfilter::io {
 
@@ -265,6 +266,59 @@ double scalar_to_double(ScalarType t, const std::uint8_t* p) {
       return ld<double>(p);
   }
   return 0.0;
+}
+
+namespace {
+template <class T>
+void store_clamped(std::uint8_t* p, double v) {
+  T out;
+  if constexpr (std::is_floating_point_v<T>) {
+    out = static_cast<T>(v);
+  } else {
+    if (std::isnan(v)) v = 0.0;
+    const double lo = static_cast<double>(std::numeric_limits<T>::lowest());
+    const double hi = static_cast<double>(std::numeric_limits<T>::max());
+    v = std::round(v);
+    out = v <= lo ? std::numeric_limits<T>::lowest()
+                  : (v >= hi ? std::numeric_limits<T>::max() : static_cast<T>(v));
+  }
+  std::memcpy(p, &out, sizeof(T));
+}
+}  // namespace
+
+void store_scalar(ScalarType t, double v, std::uint8_t* p) {
+  switch (t) {
+    case ScalarType::Int8:
+      store_clamped<std::int8_t>(p, v);
+      break;
+    case ScalarType::UInt8:
+      store_clamped<std::uint8_t>(p, v);
+      break;
+    case ScalarType::Int16:
+      store_clamped<std::int16_t>(p, v);
+      break;
+    case ScalarType::UInt16:
+      store_clamped<std::uint16_t>(p, v);
+      break;
+    case ScalarType::Int32:
+      store_clamped<std::int32_t>(p, v);
+      break;
+    case ScalarType::UInt32:
+      store_clamped<std::uint32_t>(p, v);
+      break;
+    case ScalarType::Int64:
+      store_clamped<std::int64_t>(p, v);
+      break;
+    case ScalarType::UInt64:
+      store_clamped<std::uint64_t>(p, v);
+      break;
+    case ScalarType::Float32:
+      store_clamped<float>(p, v);
+      break;
+    case ScalarType::Float64:
+      store_clamped<double>(p, v);
+      break;
+  }
 }
 
 bool is_float_type(ScalarType t) {

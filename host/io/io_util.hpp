@@ -103,6 +103,9 @@ void store_le(std::uint8_t* p, T v) {
   std::memcpy(p, &v, sizeof(T));
 }
 
+/// Store v as type t at p (native order): rounded and clamped for integers, NaN -> 0, as
+/// Attribute::set does, without allocating.
+void store_scalar(ScalarType t, double v, std::uint8_t* p);
 /// Value of type t at p (native order) as double.
 double scalar_to_double(ScalarType t, const std::uint8_t* p);
 bool is_float_type(ScalarType t);

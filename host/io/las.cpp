@@ -580,12 +580,8 @@ void write_las(const std::string& path, const PointCloud& c, WriteReport& rep) {
           std::memcpy(r + fl.offset, at->bytes.data() + (i0 + i) * s, s);
           if (swap) byteswap_inplace(r + fl.offset, 1, s);
         } else {
-          Attribute tmp;
-          tmp.type = fl.type;
-          tmp.bytes.resize(scalar_size(fl.type));
-          tmp.set(0, at->get(i0 + i));
-          std::memcpy(r + fl.offset, tmp.bytes.data(), tmp.bytes.size());
-          if (swap) byteswap_inplace(r + fl.offset, 1, tmp.bytes.size());
+          store_scalar(fl.type, at->get(i0 + i), r + fl.offset);
+          if (swap) byteswap_inplace(r + fl.offset, 1, scalar_size(fl.type));
         }
       }
       for (std::size_t k = 0; k < ecols.size(); ++k) {
@@ -596,11 +592,7 @@ void write_las(const std::string& path, const PointCloud& c, WriteReport& rep) {
         if (at->type == ecols[k].type) {
           std::memcpy(d, at->bytes.data() + (i0 + i) * s, s);
         } else {
-          Attribute tmp;
-          tmp.type = ecols[k].type;
-          tmp.bytes.resize(s);
-          tmp.set(0, at->get(i0 + i));
-          std::memcpy(d, tmp.bytes.data(), s);
+          store_scalar(ecols[k].type, at->get(i0 + i), d);
         }
         if (swap) byteswap_inplace(d, 1, s);
       }

@@ -447,11 +447,7 @@ std::string clean_name(const std::string& s) {
 
 /// Store value v (double) as type t at p, native order.
 void store_as(ScalarType t, double v, std::uint8_t* p) {
-  Attribute tmp;
-  tmp.type = t;
-  tmp.bytes.resize(scalar_size(t));
-  tmp.set(0, v);
-  std::memcpy(p, tmp.bytes.data(), scalar_size(t));
+  store_scalar(t, v, p);
 }
 
 /// Writes element records from packed native storage.
