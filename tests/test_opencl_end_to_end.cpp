@@ -140,6 +140,16 @@ TEST(EndToEndContext, ReusedContextCompilesOnce) {
   EXPECT_EQ(simfilter::denoise(b, p).backend, "reference");
 }
 
+// Backend::Auto (the default) runs the kernels where a device exists, and says which one.
+TEST(EndToEndContext, AutoPicksOpenCL) {
+  OCL_REQUIRE_DEVICE();
+  simfilter::PointCloud c = to_cloud(noisy_cube(2000, 0.01f, 13));
+  const simfilter::DenoiseReport r = simfilter::denoise(c);
+  EXPECT_EQ(r.backend, "opencl");
+  EXPECT_EQ(r.device, simfilter::ocl::select_device().name);
+  EXPECT_TRUE(r.notice.empty()) << r.notice;
+}
+
 INSTANTIATE_TEST_SUITE_P(Clouds, EndToEnd,
                          ::testing::Values("cube", "cylinder", "fandisk", "bunny"));
 
