@@ -2,8 +2,8 @@
 // shared by the reference and OpenCL backends so both run the identical flow.
 #include <algorithm>
 #include <chrono>
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numeric>
 #include <simfilter/denoise.hpp>
@@ -398,7 +398,8 @@ std::shared_ptr<ComputeContext> make_compute_context(const std::string&) {
 DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const DumpFields& dump) {
   validate(params);
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
+        params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {  // nothing can be fitted: every valid point stays
     s.report.isolated = s.valid.index.size();
     finish(s, params.progress, "radius");
@@ -448,7 +449,8 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
 DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
   validate(params);
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
+        params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {
     s.report.isolated = s.valid.index.size();
     finish(s, params.progress, "radius");
@@ -484,7 +486,8 @@ DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
   if (params.iterations < 1 || params.iterations > 1000)
     throw UsageError("iterations must be in [1, 1000]");
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
+        params.progress);
   if (s.valid.index.size() < SF_MIN_BALL) {
     s.report.isolated = s.valid.index.size();
     finish(s, params.progress, "radius");
@@ -553,7 +556,8 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   if (!cloud.valid(index))
     throw UsageError("point " + std::to_string(index) + " has a non-finite coordinate");
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
+        params.progress);
   std::vector<float> out(cloud.size(), 0.f);
   if (s.valid.index.size() < SF_MIN_BALL)
     throw UsageError("the cloud has fewer than 4 valid points: no descriptors");

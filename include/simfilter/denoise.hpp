@@ -56,8 +56,8 @@ struct DenoiseParams {
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
   double sigma_scale = 0.5;   ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
   int search = 1;             ///< candidate block half-width, in cells (1 = the 27-cell block)
-  DescriptorValue descriptor_value = DescriptorValue::HeightOfV;
-  Interpolation interpolation = Interpolation::NormalizedGaussian;
+  DescriptorValue descriptor_value = DescriptorValue::HeightOfV;  ///< what the nodes sample
+  Interpolation interpolation = Interpolation::NormalizedGaussian;  ///< samples -> nodes
   double rbf_width = 1.0;     ///< interpolation kernel width, in grid spacings (2r / grid)
   int rbf_samples = 32;       ///< RbfSolve: nearest samples in the system (4..64)
   double rbf_ridge = 0.1;     ///< RbfSolve: ridge added to the unit kernel diagonal (unitless;
@@ -65,10 +65,10 @@ struct DenoiseParams {
   double frame_gap = 1e-6;    ///< frame degenerate if the normal-covariance eigen-gap is below
                               ///< this (unitless: normals are unit vectors)
   bool mcm_inverse_density = false;  ///< MCM weights 1 / (neighbour's ball count), as CGAL
-  NormalOrientation orientation = NormalOrientation::Auto;
+  NormalOrientation orientation = NormalOrientation::Auto;  ///< sign convention of normals
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
   int passes = 1;             ///< whole-filter passes (>1: sigma re-estimated each pass)
-  Backend backend = Backend::Auto;
+  Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;         ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
                                             ///< ignored); null = open one for this call
@@ -84,12 +84,12 @@ struct BilateralParams {
   double sigma_n = 0.0;     ///< normal-offset width, length units; 0 = sigma_n_scale * noise
   double sigma_n_scale = 1.0;  ///< automatic sigma_n = scale * 1.4826 median plane distance
   int iterations = 1;       ///< bilateral steps (octree rebuilt between steps)
-  NormalOrientation orientation = NormalOrientation::Auto;
-  Backend backend = Backend::Auto;
-  std::string device;
+  NormalOrientation orientation = NormalOrientation::Auto;  ///< unused: the step is sign-free
+  Backend backend = Backend::Auto;  ///< as DenoiseParams::backend
+  std::string device;       ///< as DenoiseParams::device
   std::shared_ptr<ComputeContext> context;  ///< as DenoiseParams::context
-  int threads = 0;
-  ProgressFn progress;
+  int threads = 0;          ///< host threads, 0 = all
+  ProgressFn progress;      ///< optional
 };
 
 struct StageTime {
