@@ -11,6 +11,7 @@ file's size, and the load average before each run.
 
   run_throughput.py [--build DIR] [--sizes 1e5,1e6,5e6] [--backends reference,opencl]
                     [--runs 3] [--skip reference:5e6] [--real] [--json OUT.json]
+                    [--no-peer] [--no-warmup] [--extra "DENOISE ARGS"]
 """
 import argparse
 import json
@@ -65,6 +66,7 @@ def main():
     ap.add_argument("--skip", default="", help="backend:size pairs to leave out, comma separated")
     ap.add_argument("--real", action="store_true", help="also run the real LiDAR tiles")
     ap.add_argument("--no-peer", action="store_true")
+    ap.add_argument("--no-warmup", dest="warmup", action="store_false")
     ap.add_argument("--json", default=None, help="write every run's figures to this file")
     ap.add_argument("--extra", default="", help="extra denoise arguments, space separated")
     a = ap.parse_args()
@@ -99,6 +101,15 @@ def main():
                 configs.append((label, path, n, b))
     peer_input = next((i for i in inputs if i[0] == "1e6"), None)
     use_peer = not a.no_peer and os.path.exists(peer) and peer_input is not None
+
+    # One unreported run per backend on the smallest input first: it fills PoCL's kernel
+    # binary cache, so the timed runs measure the filter and not the first compilation.
+    if a.warmup and inputs:
+        small = min(inputs, key=lambda i: os.path.getsize(i[1]))
+        for b in backends:
+            _, wall, _, rc, _ = timed([simfilter, "-q", "denoise", small[1], "-o",
+                                       os.path.join(work, "warmup.ply"), "--backend", b])
+            print(f"# warm-up {small[0]} {b}: {wall:.2f} s, rc {rc}", file=sys.stderr)
 
     runs = {c: [] for c in configs}
     peer_runs = []
