@@ -142,12 +142,12 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
         sw[k] = 0.0f;
         swh[k] = 0.0f;
       }
-      SF_FOR_CELL_LIST(cl, s0, s1) {
-        for (uint s = s0; s < s1; ++s) {
-          uint ls = s - base;
-          if (!(sf_dist2(ps.x, ps.y, ps.z, sx[ls], sy[ls], sz[ls]) <= r2)) continue;
+      uint ball[SF_BALL_CACHE];
+      uint nb = sf_ball_collect(ps.x, ps.y, ps.z, &cl, sx, sy, sz, base, r2, 0, 0, ball);
+      if (nb < SF_BALL_CACHE) { /* the collected members, in canonical order */
+        for (uint q = 0; q < nb; ++q) {
           sf_sample smp =
-              sf_make_sample(ls, ps, n, t1, t2, value, sx, sy, sz, vx, vy, vz, px, py, pz);
+              sf_make_sample(ball[q], ps, n, t1, t2, value, sx, sy, sz, vx, vy, vz, px, py, pz);
           for (int j = 0; j < GRID; ++j)
             for (int ii = 0; ii < GRID; ++ii) {
               float w = sf_rbf(smp.a, smp.b, node[ii], node[j], inv2s2);
@@ -155,6 +155,22 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
               sw[k] = sw[k] + w;
               swh[k] = swh[k] + w * smp.h;
             }
+        }
+      } else {
+        SF_FOR_CELL_LIST(cl, s0, s1) {
+          for (uint s = s0; s < s1; ++s) {
+            uint ls = s - base;
+            if (!(sf_dist2(ps.x, ps.y, ps.z, sx[ls], sy[ls], sz[ls]) <= r2)) continue;
+            sf_sample smp =
+                sf_make_sample(ls, ps, n, t1, t2, value, sx, sy, sz, vx, vy, vz, px, py, pz);
+            for (int j = 0; j < GRID; ++j)
+              for (int ii = 0; ii < GRID; ++ii) {
+                float w = sf_rbf(smp.a, smp.b, node[ii], node[j], inv2s2);
+                int k = SF_NODE(ii, j, GRID);
+                sw[k] = sw[k] + w;
+                swh[k] = swh[k] + w * smp.h;
+              }
+          }
         }
       }
       for (int k = 0; k < SF_NODES; ++k) d[k] = sw[k] > 0.0f ? swh[k] / sw[k] : 0.0f;

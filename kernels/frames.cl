@@ -33,30 +33,46 @@ __kernel void frames(uint first, uint count, uint base, __global const float *px
   sf_vec3 p = sf_v3(px[li], py[li], pz[li]);
   sf_cells cl;
   sf_ball_cells(p.x, p.y, p.z, r, SF_TREE_PASS, &cl);
-  uint k = 0;
+  uint ball[SF_BALL_CACHE];
+  uint k = sf_ball_collect(p.x, p.y, p.z, &cl, px, py, pz, base, r2, 1, flags_in, ball);
+  float inv = 1.0f / (float)k;
   sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
-  SF_FOR_CELL_LIST(cl, s0, s1) {
-    for (uint s = s0; s < s1; ++s) {
-      uint ls = s - base;
-      if (flags_in[ls] & SF_FLAG_ISOLATED) continue;
-      if (!(sf_dist2(p.x, p.y, p.z, px[ls], py[ls], pz[ls]) <= r2)) continue;
+  sf_sym3 C = sf_sym3_zero();
+  if (k < SF_BALL_CACHE) { /* both passes over the collected members, in canonical order */
+    for (uint j = 0; j < k; ++j) {
+      uint ls = ball[j];
       sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
       if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
-      ++k;
       sum = sf_add(sum, q);
     }
-  }
-  float inv = 1.0f / (float)k;
-  sf_vec3 m = sf_scale(sum, inv);
-  sf_sym3 C = sf_sym3_zero();
-  SF_FOR_CELL_LIST(cl, s0, s1) {
-    for (uint s = s0; s < s1; ++s) {
-      uint ls = s - base;
-      if (flags_in[ls] & SF_FLAG_ISOLATED) continue;
-      if (!(sf_dist2(p.x, p.y, p.z, px[ls], py[ls], pz[ls]) <= r2)) continue;
+    sf_vec3 m = sf_scale(sum, inv);
+    for (uint j = 0; j < k; ++j) {
+      uint ls = ball[j];
       sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
       if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
       C = sf_sym3_add_outer(C, sf_sub(q, m));
+    }
+  } else { /* a ball larger than the cache: scan the cells twice */
+    SF_FOR_CELL_LIST(cl, s0, s1) {
+      for (uint s = s0; s < s1; ++s) {
+        uint ls = s - base;
+        if (flags_in[ls] & SF_FLAG_ISOLATED) continue;
+        if (!(sf_dist2(p.x, p.y, p.z, px[ls], py[ls], pz[ls]) <= r2)) continue;
+        sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
+        if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
+        sum = sf_add(sum, q);
+      }
+    }
+    sf_vec3 m = sf_scale(sum, inv);
+    SF_FOR_CELL_LIST(cl, s0, s1) {
+      for (uint s = s0; s < s1; ++s) {
+        uint ls = s - base;
+        if (flags_in[ls] & SF_FLAG_ISOLATED) continue;
+        if (!(sf_dist2(p.x, p.y, p.z, px[ls], py[ls], pz[ls]) <= r2)) continue;
+        sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
+        if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
+        C = sf_sym3_add_outer(C, sf_sub(q, m));
+      }
     }
   }
   C = sf_sym3_scale(C, inv);

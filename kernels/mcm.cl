@@ -42,25 +42,8 @@ __kernel void mcm_step(uint first, uint count, uint base, __global const float *
   sf_vec3 p = sf_v3(x, y, z);
   sf_cells cl;
   sf_ball_cells(x, y, z, r, SF_TREE_PASS, &cl);
-  uint k = 0;
-  float wsum = 0.0f;
-  sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
-  SF_FOR_CELL_LIST(cl, s0, s1) {
-    for (uint s = s0; s < s1; ++s) {
-      sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
-      if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
-        ++k;
-        sf_vec3 d = sf_sub(q, p);
-        if (weighted) {
-          float w = ball_w[s - base];
-          wsum = wsum + w;
-          sum = sf_add(sum, sf_scale(d, w));
-        } else {
-          sum = sf_add(sum, d);
-        }
-      }
-    }
-  }
+  uint ball[SF_BALL_CACHE];
+  uint k = sf_ball_collect(x, y, z, &cl, px, py, pz, base, r2, 0, 0, ball);
   if (k < SF_MIN_BALL) {
     sx[g] = x;
     sy[g] = y;
@@ -68,18 +51,61 @@ __kernel void mcm_step(uint first, uint count, uint base, __global const float *
     flags[g] = (uchar)(flags[g] | SF_FLAG_ISOLATED_MCM);
     return;
   }
+  const int cached = k < SF_BALL_CACHE;
+  float wsum = 0.0f;
+  sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
+  if (cached) { /* the collected members, in canonical order */
+    for (uint j = 0; j < k; ++j) {
+      uint ls = ball[j];
+      sf_vec3 d = sf_sub(sf_v3(px[ls], py[ls], pz[ls]), p);
+      if (weighted) {
+        float w = ball_w[ls];
+        wsum = wsum + w;
+        sum = sf_add(sum, sf_scale(d, w));
+      } else {
+        sum = sf_add(sum, d);
+      }
+    }
+  } else { /* a ball larger than the cache: scan the cells again */
+    SF_FOR_CELL_LIST(cl, s0, s1) {
+      for (uint s = s0; s < s1; ++s) {
+        sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
+        if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
+          sf_vec3 d = sf_sub(q, p);
+          if (weighted) {
+            float w = ball_w[s - base];
+            wsum = wsum + w;
+            sum = sf_add(sum, sf_scale(d, w));
+          } else {
+            sum = sf_add(sum, d);
+          }
+        }
+      }
+    }
+  }
   float inv = weighted ? 1.0f / wsum : 1.0f / (float)k;
   sf_vec3 m = sf_scale(sum, inv);
   sf_sym3 M = sf_sym3_zero();
-  SF_FOR_CELL_LIST(cl, s0, s1) {
-    for (uint s = s0; s < s1; ++s) {
-      sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
-      if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
-        sf_vec3 e = sf_sub(sf_sub(q, p), m);
-        if (weighted)
-          M = sf_sym3_add_outer_w(M, e, ball_w[s - base]);
-        else
-          M = sf_sym3_add_outer(M, e);
+  if (cached) {
+    for (uint j = 0; j < k; ++j) {
+      uint ls = ball[j];
+      sf_vec3 e = sf_sub(sf_sub(sf_v3(px[ls], py[ls], pz[ls]), p), m);
+      if (weighted)
+        M = sf_sym3_add_outer_w(M, e, ball_w[ls]);
+      else
+        M = sf_sym3_add_outer(M, e);
+    }
+  } else {
+    SF_FOR_CELL_LIST(cl, s0, s1) {
+      for (uint s = s0; s < s1; ++s) {
+        sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
+        if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
+          sf_vec3 e = sf_sub(sf_sub(q, p), m);
+          if (weighted)
+            M = sf_sym3_add_outer_w(M, e, ball_w[s - base]);
+          else
+            M = sf_sym3_add_outer(M, e);
+        }
       }
     }
   }

@@ -31,9 +31,24 @@ __kernel void local_heights(uint count, __global const float *vx, __global const
   hz[g] = sf_dot(V, n);
 }
 
+/* Descriptors node-major for the similarity kernel: desc_t[k * stride + j] = desc[j * G^2 + k]
+ * for the span window points j, so that SF_CHUNK consecutive candidates' node k is one vector
+ * load. stride >= span + SF_CHUNK: a chunk may read past a cell's last point (lanes unused). */
+#define SF_CHUNK 8
+__kernel void transpose_descriptors(uint span, uint stride, __global const float *desc,
+                                    __global float *desc_t) {
+  uint j = get_global_id(0);
+  if (j >= span) return;
+  for (int k = 0; k < SF_NODES; ++k) desc_t[(size_t)k * stride + j] = desc[(size_t)j * SF_NODES + k];
+}
+
+/* Candidates are taken SF_CHUNK at a time: the distance of each lane is the scalar one (node
+ * order, d2 = d2 + e * e, no contraction), so weights and sums are those of a one-by-one walk;
+ * lanes past the cell's end and isolated candidates are skipped in the accumulation. */
 __kernel void similarity(uint first, uint count, uint base, __global const float *sx,
                          __global const float *sy, __global const float *sz, SF_TREE_ARGS,
                          int search, float inv_sigma2, __global const float *desc,
+                         __global const float *desc_t, uint stride,
                          __global const float *hx, __global const float *hy,
                          __global const float *hz, __global const uchar *flags,
                          __global const float *px, __global const float *py,
@@ -64,20 +79,25 @@ __kernel void similarity(uint first, uint count, uint base, __global const float
   float ws = 0.0f;
   sf_vec3 acc = sf_v3(0.0f, 0.0f, 0.0f);
   uint nc = 0;
+  float lane[SF_CHUNK];
   SF_FOR_CELLS(blk, s0, s1) {
-    for (uint s = s0; s < s1; ++s) {
+    for (uint s = s0; s < s1; s += SF_CHUNK) {
       uint ls = s - base;
-      if (flags[ls] & SF_FLAG_ISOLATED) continue;
-      float d2 = 0.0f;
+      float8 d2 = (float8)(0.0f);
       for (int k = 0; k < SF_NODES; ++k) {
-        float e = P[k] - desc[(size_t)ls * SF_NODES + k];
+        float8 e = (float8)(P[k]) - vload8(0, desc_t + (size_t)k * stride + ls);
         d2 = d2 + e * e;
       }
-      d2 = d2 * inv_nodes;
-      float w = exp(-(d2 * inv_sigma2));
-      ws = ws + w;
-      acc = sf_add(acc, sf_scale(sf_v3(hx[ls], hy[ls], hz[ls]), w));
-      ++nc;
+      vstore8(d2 * inv_nodes, 0, lane);
+      uint m = min((uint)SF_CHUNK, s1 - s);
+      for (uint j = 0; j < m; ++j) {
+        uint lj = ls + j;
+        if (flags[lj] & SF_FLAG_ISOLATED) continue;
+        float w = exp(-(lane[j] * inv_sigma2));
+        ws = ws + w;
+        acc = sf_add(acc, sf_scale(sf_v3(hx[lj], hy[lj], hz[lj]), w));
+        ++nc;
+      }
     }
   }
   sf_vec3 delta = sf_v3(acc.x / ws, acc.y / ws, acc.z / ws);

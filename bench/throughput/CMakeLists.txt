@@ -8,6 +8,8 @@ if(SIMFILTER_BENCH_PEERS)
   # part of the main build.
   find_package(CGAL REQUIRED)
   find_package(TBB REQUIRED)
+  # CGAL adds its module folder to the module path only in the scope that found it first.
+  list(APPEND CMAKE_MODULE_PATH ${CGAL_DIR})
   include(CGAL_TBB_support)
   include(CGAL_Eigen3_support)
   add_executable(throughput_cgal_jet ${CMAKE_CURRENT_SOURCE_DIR}/peers/cgal_jet.cpp)

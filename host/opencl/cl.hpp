@@ -95,8 +95,13 @@ class Buffer {
     cl_int err = CL_SUCCESS;
     // A zero-sized buffer is invalid in OpenCL; keep one element so kernels get a valid pointer.
     const std::size_t bytes = (n ? n : 1) * sizeof(T);
-    mem_ = Handle<cl_mem>(clCreateBuffer(ctx, flags | (host && n ? CL_MEM_COPY_HOST_PTR : 0), bytes,
-                                         host && n ? const_cast<T*>(host) : nullptr, &err));
+    // Host data is copied, unless the caller asks CL_MEM_USE_HOST_PTR (the buffer then aliases
+    // the host array, which must outlive it unchanged: zero-copy on a CPU device).
+    const bool use = (flags & CL_MEM_USE_HOST_PTR) && host && n;
+    flags &= ~static_cast<cl_mem_flags>(CL_MEM_USE_HOST_PTR);
+    if (host && n) flags |= use ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR;
+    mem_ = Handle<cl_mem>(
+        clCreateBuffer(ctx, flags, bytes, host && n ? const_cast<T*>(host) : nullptr, &err));
     check(err, "clCreateBuffer");
   }
   cl_mem get() const { return mem_.get(); }

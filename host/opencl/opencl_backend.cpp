@@ -24,9 +24,10 @@ struct TreeBuffers {
   Buffer<cl_ulong> keys;
   Buffer<cl_uint> start, count;
   cl_uint cells = 0;
+  Buffer<cl_uint> nbr;  // 27 neighbour cell indices per cell (cell_nbr of sf_block.h)
 };
 
-// Sets kernel arguments in order; the tree expands to its nine SF_TREE_ARGS.
+// Sets kernel arguments in order; the tree expands to its ten SF_TREE_ARGS.
 class Args {
  public:
   explicit Args(Kernel& k) : k_(k) {}
@@ -37,7 +38,7 @@ class Args {
   }
   Args& operator<<(const TreeBuffers& t) {
     *this << t.grid.min[0] << t.grid.min[1] << t.grid.min[2] << t.grid.inv_cell
-          << static_cast<cl_uint>(t.grid.dim) << t.keys << t.start << t.count << t.cells;
+          << static_cast<cl_uint>(t.grid.dim) << t.keys << t.start << t.count << t.cells << t.nbr;
     return *this;
   }
 
@@ -56,6 +57,9 @@ class OpenCLBackend final : public StageBackend {
     local_ =
         std::min<std::size_t>(static_cast<std::size_t>(std::max(1, tuning.work_group)), dev_max);
     max_alloc_ = tuning.max_alloc ? tuning.max_alloc : ctx_->device().max_alloc;
+    // A CPU device reads host memory directly: read-only inputs alias the host arrays instead
+    // of being copied (less memory, no copy time).
+    if (ctx_->device().type == "cpu") read_only_ |= CL_MEM_USE_HOST_PTR;
   }
 
   std::string name() const override { return "opencl"; }
@@ -230,10 +234,17 @@ class OpenCLBackend final : public StageBackend {
       launch(kh, bt.span);
       auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt), ws = out<float>(bt);
       auto nc = out<cl_uint>(bt);
+      // Node-major copy of the descriptors (see transpose_descriptors), padded by one chunk.
+      const cl_uint span = static_cast<cl_uint>(desc.size() / gg);
+      const cl_uint stride = span + 8;
+      auto desc_t = ctx_->buffer<float>(static_cast<std::size_t>(stride) * gg);
+      Kernel kt = kernel("similarity.cl", opts, "transpose_descriptors");
+      Args(kt) << span << stride << desc << desc_t;
+      launch(kt, span);
       Kernel k = kernel("similarity.cl", opts, "similarity");
       Args(k) << bt.first << bt.count << bt.base << sx << sy << sz << tb << search << inv_s2 << desc
-              << hx << hy << hz << fl << px << py << pz << nx << ny << nz << tx << ty << tz << ox
-              << oy << oz << ws << nc;
+              << desc_t << stride << hx << hy << hz << fl << px << py << pz << nx << ny << nz << tx
+              << ty << tz << ox << oy << oz << ws << nc;
       launch(k, bt.count);
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);
@@ -299,7 +310,31 @@ class OpenCLBackend final : public StageBackend {
     t.keys = ctx_->upload(tree.cell_keys());
     t.start = ctx_->upload(tree.cell_start());
     t.count = ctx_->upload(tree.cell_count());
+    t.nbr = ctx_->upload(neighbour_cells(tree));
     return t;
+  }
+
+  // For each cell, the cell-table index of the 27 cells around it (dz, dy, dx in -1..1, x
+  // fastest), Octree::kNone where empty or outside the grid: one exact lookup per entry here
+  // saves the kernels a search per cell and per point.
+  static std::vector<cl_uint> neighbour_cells(const Octree& tree) {
+    const auto& keys = tree.cell_keys();
+    const long long top = static_cast<long long>(tree.grid().dim) - 1;
+    std::vector<cl_uint> nbr(keys.size() * 27, Octree::kNone);
+    for (std::size_t c = 0; c < keys.size(); ++c) {
+      const long long cx = sf_morton_decode_x(keys[c]), cy = sf_morton_decode_y(keys[c]),
+                      cz = sf_morton_decode_z(keys[c]);
+      cl_uint* out = nbr.data() + c * 27;
+      for (long long dz = -1; dz <= 1; ++dz)
+        for (long long dy = -1; dy <= 1; ++dy)
+          for (long long dx = -1; dx <= 1; ++dx, ++out) {
+            const long long x = cx + dx, y = cy + dy, z = cz + dz;
+            if (x < 0 || y < 0 || z < 0 || x > top || y > top || z > top) continue;
+            *out = tree.find_cell(sf_morton_encode(static_cast<sf_uint>(x), static_cast<sf_uint>(y),
+                                                   static_cast<sf_uint>(z)));
+          }
+    }
+    return nbr;
   }
 
   // Neighbour-indexed input (width values per point): the whole of v for the identity batch,
@@ -309,7 +344,7 @@ class OpenCLBackend final : public StageBackend {
                    std::size_t width = 1) const {
     if (v.size() < tree.num_points() * width)
       throw ComputeError("OpenCL backend: an input buffer is shorter than the cloud");
-    if (!bt.packed) return ctx_->buffer<T>(v.size(), CL_MEM_READ_ONLY, v.data());
+    if (!bt.packed) return ctx_->buffer<T>(v.size(), read_only_, v.data());
     std::vector<T> packed(static_cast<std::size_t>(bt.span) * width);
     auto at = std::copy(v.begin() + static_cast<std::ptrdiff_t>(bt.first * width),
                         v.begin() + static_cast<std::ptrdiff_t>((bt.first + bt.count) * width),
@@ -335,7 +370,8 @@ class OpenCLBackend final : public StageBackend {
                      cl_mem_flags flags = CL_MEM_READ_ONLY) const {
     if (v.size() < static_cast<std::size_t>(bt.first) + bt.count)
       throw ComputeError("OpenCL backend: an input buffer is shorter than the cloud");
-    return ctx_->buffer<T>(bt.count, flags, v.data() + bt.first);
+    return ctx_->buffer<T>(bt.count, flags == CL_MEM_READ_ONLY ? read_only_ : flags,
+                           v.data() + bt.first);
   }
   template <class T>
   Buffer<T> out(const Batch& bt) const {
@@ -355,6 +391,7 @@ class OpenCLBackend final : public StageBackend {
   OpenCLTuning tuning_;
   std::size_t local_ = 64;
   std::uint64_t max_alloc_ = 0;
+  cl_mem_flags read_only_ = CL_MEM_READ_ONLY;  // read-only inputs (+ USE_HOST_PTR on a CPU)
   double device_seconds_ = 0.0;
 };
 

@@ -9,14 +9,17 @@
 
 #define SF_NO_CELL 0xffffffffu
 
-/* The grid and cell table as kernel arguments see them. */
+/* The grid and cell table as kernel arguments see them. cell_nbr: 27 entries per cell c, the
+ * cell-table index (or SF_NO_CELL) of the cell at offset (dx, dy, dz) in [-1, 1]^3 from c, at
+ * c * 27 + (dz + 1) * 9 + (dy + 1) * 3 + (dx + 1): the host's exact lookups, so that a block
+ * walk needs one search per point (its home cell) instead of one per cell. */
 #define SF_TREE_ARGS                                                                        \
   float grid_min_x, float grid_min_y, float grid_min_z, float grid_inv_cell, uint grid_dim, \
       __global const ulong *cell_key, __global const uint *cell_start,                      \
-      __global const uint *cell_count, uint num_cells
+      __global const uint *cell_count, uint num_cells, __global const uint *cell_nbr
 #define SF_TREE_PASS                                                                             \
   grid_min_x, grid_min_y, grid_min_z, grid_inv_cell, grid_dim, cell_key, cell_start, cell_count, \
-      num_cells
+      num_cells, cell_nbr
 
 /* Index of key in the ascending cell table, or SF_NO_CELL (an exact match, so any search gives
  * the host's answer). */
@@ -35,6 +38,7 @@ inline uint sf_find_cell(__global const ulong* keys, uint n, ulong key) {
 /* Clamped block bounds around the cell of (x, y, z), half-width w. */
 typedef struct {
   int x0, x1, y0, y1, z0, z1;
+  int hx, hy, hz; /* the home cell: the cell of the query position */
 } sf_block;
 
 inline sf_block sf_block_around(float x, float y, float z, int w, float gx, float gy, float gz,
@@ -44,6 +48,9 @@ inline sf_block sf_block_around(float x, float y, float z, int w, float gx, floa
   int cz = (int)sf_cell_coord(z, gz, inv_cell, dim);
   int top = (int)dim - 1;
   sf_block b;
+  b.hx = cx;
+  b.hy = cy;
+  b.hz = cz;
   b.x0 = max(0, cx - w);
   b.x1 = min(top, cx + w);
   b.y0 = max(0, cy - w);
@@ -61,6 +68,9 @@ inline sf_block sf_ball_box(float x, float y, float z, float r, float gx, float 
                             float inv_cell, uint dim) {
   float rr = fabs(r) * (1.0f + 9.5367431640625e-07f);
   sf_block b;
+  b.hx = (int)sf_cell_coord(x, gx, inv_cell, dim);
+  b.hy = (int)sf_cell_coord(y, gy, inv_cell, dim);
+  b.hz = (int)sf_cell_coord(z, gz, inv_cell, dim);
   b.x0 = (int)sf_cell_coord(x - rr, gx, inv_cell, dim);
   b.x1 = (int)sf_cell_coord(x + rr, gx, inv_cell, dim);
   b.y0 = (int)sf_cell_coord(y - rr, gy, inv_cell, dim);
@@ -70,17 +80,34 @@ inline sf_block sf_ball_box(float x, float y, float z, float r, float gx, float 
   return b;
 }
 
+/* Cell-table index of cell (cx, cy, cz) of a block whose home cell has index home: from the
+ * neighbour table within one cell of home, else by search (wider blocks, or no home cell). */
+inline uint sf_block_cell(uint home, int cx, int cy, int cz, sf_block b,
+                          __global const uint *cell_nbr, __global const ulong *cell_key,
+                          uint num_cells) {
+  int dx = cx - b.hx, dy = cy - b.hy, dz = cz - b.hz;
+  if (home != SF_NO_CELL && dx >= -1 && dx <= 1 && dy >= -1 && dy <= 1 && dz >= -1 && dz <= 1)
+    return cell_nbr[(size_t)home * 27u + (uint)((dz + 1) * 9 + (dy + 1) * 3 + (dx + 1))];
+  return sf_find_cell(cell_key, num_cells, sf_morton_encode((uint)cx, (uint)cy, (uint)cz));
+}
+
 /* for (each non-empty cell of the block, dz outermost, then dy, then dx, ascending) with the
- * slot range [S0, S1) of the cell: SF_FOR_CELL_LIST(*cl, s0, s1) { for (s = s0; s < s1; ++s) ... } */
-#define SF_FOR_CELLS(BLK, S0, S1)                                                                \
-  for (int sf_cz = (BLK).z0; sf_cz <= (BLK).z1; ++sf_cz)                                         \
-    for (int sf_cy = (BLK).y0; sf_cy <= (BLK).y1; ++sf_cy)                                       \
-      for (int sf_cx = (BLK).x0; sf_cx <= (BLK).x1; ++sf_cx)                                     \
-        for (uint sf_ci = sf_find_cell(cell_key, num_cells,                                      \
-                                       sf_morton_encode((uint)sf_cx, (uint)sf_cy, (uint)sf_cz)), \
-                  S0 = sf_ci == SF_NO_CELL ? 0u : cell_start[sf_ci],                             \
-                  S1 = sf_ci == SF_NO_CELL ? 0u : S0 + cell_count[sf_ci];                        \
-             S0 < S1; S0 = S1)
+ * slot range [S0, S1) of the cell: SF_FOR_CELLS(blk, s0, s1) { for (s = s0; s < s1; ++s) ... }
+ * Needs cell_key, num_cells, cell_start, cell_count and cell_nbr in scope. */
+#define SF_FOR_CELLS(BLK, S0, S1)                                                             \
+  for (uint sf_home = sf_find_cell(cell_key, num_cells,                                       \
+                                   sf_morton_encode((uint)(BLK).hx, (uint)(BLK).hy,           \
+                                                    (uint)(BLK).hz)),                         \
+            sf_once = 1u;                                                                     \
+       sf_once; sf_once = 0u)                                                                 \
+    for (int sf_cz = (BLK).z0; sf_cz <= (BLK).z1; ++sf_cz)                                    \
+      for (int sf_cy = (BLK).y0; sf_cy <= (BLK).y1; ++sf_cy)                                  \
+        for (int sf_cx = (BLK).x0; sf_cx <= (BLK).x1; ++sf_cx)                                \
+          for (uint sf_ci = sf_block_cell(sf_home, sf_cx, sf_cy, sf_cz, (BLK), cell_nbr,      \
+                                          cell_key, num_cells),                               \
+                    S0 = sf_ci == SF_NO_CELL ? 0u : cell_start[sf_ci],                        \
+                    S1 = sf_ci == SF_NO_CELL ? 0u : S0 + cell_count[sf_ci];                   \
+               S0 < S1; S0 = S1)
 
 /* The slot ranges of the non-empty cells a ball box touches, in canonical order, looked up once
  * per point and reused by every pass over the ball. A ball box spans at most 3 cells per axis
@@ -109,34 +136,72 @@ inline void sf_ball_cells(float x, float y, float z, float r, SF_TREE_ARGS, sf_c
   for (int sf_li = 0; sf_li < (C).n; ++sf_li) \
     for (uint S0 = (C).s0[sf_li], S1 = (C).s1[sf_li]; S0 < S1; S0 = S1)
 
+/* Ball members kept in private memory by the first pass of a two-pass sum, so that the second
+ * pass reads them back instead of scanning the cells again; a larger ball scans again. */
+#ifndef SF_BALL_CACHE
+#define SF_BALL_CACHE 96
+#endif
+
+/* The ball members of p in the cells of cl: window slots (s - base) of every q with
+ * sf_dist2(p, q) <= r2, in canonical order, into ball[0 .. k) when k < SF_BALL_CACHE; returns
+ * k, the full count. isolated_skip != 0 also leaves out points flagged SF_FLAG_ISOLATED. The
+ * slot is stored unconditionally and k advances by the test's result, so the loop has no
+ * branch on the (mostly false, unpredictable) distance test. */
+inline uint sf_ball_collect(float x, float y, float z, const sf_cells *cl,
+                            __global const float *px, __global const float *py,
+                            __global const float *pz, uint base, float r2, int isolated_skip,
+                            __global const uchar *flags, uint *ball) {
+  uint k = 0;
+  SF_FOR_CELL_LIST(*cl, s0, s1) {
+    for (uint s = s0; s < s1; ++s) {
+      uint ls = s - base;
+      int in = sf_dist2(x, y, z, px[ls], py[ls], pz[ls]) <= r2;
+      if (isolated_skip) in = in && !(flags[ls] & SF_FLAG_ISOLATED);
+      ball[min(k, (uint)SF_BALL_CACHE - 1u)] = ls;
+      k += in ? 1u : 0u;
+    }
+  }
+  return k;
+}
+
 /* PCA of the ball around p (two-pass centred covariance of the offsets q - p): the smallest
  * eigenvector, or ok = 0 when the ball holds fewer than SF_MIN_BALL points. */
 inline sf_vec3 sf_pca_normal(sf_vec3 p, const sf_cells* cl, __global const float* px,
                              __global const float* py, __global const float* pz, uint base,
                              float r2, int* ok) {
-  uint k = 0;
-  sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
-  SF_FOR_CELL_LIST(*cl, s0, s1) {
-    for (uint s = s0; s < s1; ++s) {
-      sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
-      if (sf_dist2(p.x, p.y, p.z, q.x, q.y, q.z) <= r2) {
-        ++k;
-        sum = sf_add(sum, sf_sub(q, p));
-      }
-    }
-  }
+  uint ball[SF_BALL_CACHE];
+  uint k = sf_ball_collect(p.x, p.y, p.z, cl, px, py, pz, base, r2, 0, 0, ball);
   if (k < SF_MIN_BALL) {
     *ok = 0;
     return sf_v3(0.0f, 0.0f, 1.0f);
   }
   float inv = 1.0f / (float)k;
-  sf_vec3 m = sf_scale(sum, inv);
+  sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
   sf_sym3 M = sf_sym3_zero();
-  SF_FOR_CELL_LIST(*cl, s0, s1) {
-    for (uint s = s0; s < s1; ++s) {
-      sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
-      if (sf_dist2(p.x, p.y, p.z, q.x, q.y, q.z) <= r2)
-        M = sf_sym3_add_outer(M, sf_sub(sf_sub(q, p), m));
+  if (k < SF_BALL_CACHE) { /* both passes over the collected members, in canonical order */
+    for (uint j = 0; j < k; ++j) {
+      uint ls = ball[j];
+      sum = sf_add(sum, sf_sub(sf_v3(px[ls], py[ls], pz[ls]), p));
+    }
+    sf_vec3 m = sf_scale(sum, inv);
+    for (uint j = 0; j < k; ++j) {
+      uint ls = ball[j];
+      M = sf_sym3_add_outer(M, sf_sub(sf_sub(sf_v3(px[ls], py[ls], pz[ls]), p), m));
+    }
+  } else { /* a ball larger than the cache: scan the cells twice */
+    SF_FOR_CELL_LIST(*cl, s0, s1) {
+      for (uint s = s0; s < s1; ++s) {
+        sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
+        if (sf_dist2(p.x, p.y, p.z, q.x, q.y, q.z) <= r2) sum = sf_add(sum, sf_sub(q, p));
+      }
+    }
+    sf_vec3 m = sf_scale(sum, inv);
+    SF_FOR_CELL_LIST(*cl, s0, s1) {
+      for (uint s = s0; s < s1; ++s) {
+        sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
+        if (sf_dist2(p.x, p.y, p.z, q.x, q.y, q.z) <= r2)
+          M = sf_sym3_add_outer(M, sf_sub(sf_sub(q, p), m));
+      }
     }
   }
   M = sf_sym3_scale(M, inv);
