@@ -34,13 +34,21 @@ def load():
 
 
 def timed(cmd):
-    """Run cmd under /usr/bin/time -v; return (stdout, wall s, peak RSS bytes, rc, stderr)."""
+    """Run cmd under /usr/bin/time -v; return (stdout, wall s, peak RSS bytes, rc, stderr).
+    The process's CPU seconds (user + system, all threads) are appended to stderr's last line
+    as 'cpu=S' by timed_cpu()."""
     t0 = time.monotonic()
     p = subprocess.run(["/usr/bin/time", "-v"] + cmd, capture_output=True, text=True)
     wall = time.monotonic() - t0
     m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr)
     rss = int(m.group(1)) * 1024 if m else 0
-    return p.stdout, wall, rss, p.returncode, p.stderr
+    cpu = sum(float(x) for x in re.findall(r"(?:User|System) time \(seconds\): ([0-9.]+)", p.stderr))
+    return p.stdout, wall, rss, p.returncode, p.stderr + f"\ncpu={cpu}"
+
+
+def cpu_of(err):
+    m = re.search(r"cpu=([0-9.]+)$", err.strip())
+    return float(m.group(1)) if m else float("nan")
 
 
 def last_json(text):
@@ -122,12 +130,13 @@ def main():
             ld = load()
             stdout, wall, rss, rc, err = timed(cmd)
             rep = last_json(stdout) if rc == 0 else None
-            rec = {"run": r, "wall": wall, "rss": rss, "rc": rc, "load": ld, "report": rep}
+            rec = {"run": r, "wall": wall, "cpu": cpu_of(err), "rss": rss, "rc": rc, "load": ld,
+                   "report": rep}
             if rc != 0:
                 rec["error"] = err.strip().splitlines()[-3:] if err.strip() else []
             runs[c].append(rec)
             stages = {s["name"]: s["seconds"] for s in rep["stages"]} if rep else {}
-            print(f"# run {r} {label} {b}: wall {wall:.2f} s, rss {rss / 2**20:.0f} MiB, load "
+            print(f"# run {r} {label} {b}: wall {wall:.2f} s, cpu {rec['cpu']:.2f} s, rss {rss / 2**20:.0f} MiB, load "
                   f"{ld:.2f}, rc {rc} " + " ".join(f"{k}={v:.2f}" for k, v in stages.items()),
                   file=sys.stderr, flush=True)
             if rc != 0:
@@ -137,14 +146,14 @@ def main():
                 pout = os.path.join(work, "out_1e6_cgal.ply")
                 stdout, wall, rss, rc, err = timed([peer, peer_input[1], "-o", pout, "-k", "30"])
                 prep = last_json(stdout) if rc == 0 else None
-                peer_runs.append({"run": r, "wall": wall, "rss": rss, "rc": rc, "load": ld,
-                                  "report": prep})
+                peer_runs.append({"run": r, "wall": wall, "cpu": cpu_of(err), "rss": rss, "rc": rc,
+                                  "load": ld, "report": prep})
                 print(f"# run {r} 1e6 cgal_jet: wall {wall:.2f} s, smooth "
                       f"{prep['smooth_seconds'] if prep else float('nan'):.2f} s, load {ld:.2f}",
                       file=sys.stderr, flush=True)
 
     # ---- summary -----------------------------------------------------------------------
-    print(f"{'input':<40} {'backend':<10} {'wall s':>8} {'io+start':>8} {'Mpt/s':>7} "
+    print(f"{'input':<40} {'backend':<10} {'wall s':>8} {'cpu s':>7} {'io+start':>8} {'Mpt/s':>7} "
           f"{'RSS MiB':>8} {'B/pt>file':>9} {'load':>5}  stages (median s)")
     summary = []
     for c in configs:
@@ -160,16 +169,18 @@ def main():
         dev = {k: med([next((s["device_seconds"] for s in x["report"]["stages"]
                              if s["name"] == k), None) for x in ok]) for k in names}
         wall = med([x["wall"] for x in ok])
+        cpu = med([x.get("cpu") for x in ok])
         io = med([x["wall"] - x["report"]["total_seconds"] for x in ok])
         rss = med([x["rss"] for x in ok])
         fsize = os.path.getsize(path)
         bpp = (rss - fsize) / npts
         lds = "/".join(f"{x['load']:.1f}" for x in ok)
-        print(f"{label:<40} {b:<10} {wall:8.2f} {io:8.2f} {npts / wall / 1e6:7.3f} "
+        print(f"{label:<40} {b:<10} {wall:8.2f} {cpu:7.2f} {io:8.2f} {npts / wall / 1e6:7.3f} "
               f"{rss / 2**20:8.0f} {bpp:9.0f} {lds:>5}  " +
               " ".join(f"{k}={v:.2f}" + (f"(dev {dev[k]:.2f})" if dev[k] > 0 else "")
                        for k, v in st.items()))
-        summary.append({"input": label, "backend": b, "points": npts, "wall": wall, "io": io,
+        summary.append({"input": label, "backend": b, "points": npts, "wall": wall, "cpu": cpu,
+                        "io": io,
                         "rss": rss, "file_bytes": fsize, "bytes_per_point_over_file": bpp,
                         "stages": st, "device_stages": dev, "loads": [x["load"] for x in ok]})
     if peer_runs:
@@ -177,7 +188,8 @@ def main():
         sm = med([x["report"]["smooth_seconds"] for x in ok])
         pw = med([x["wall"] for x in ok])
         lds = "/".join(f"{x['load']:.1f}" for x in ok)
-        print(f"{'1e6 (CGAL jet_smooth_point_set k=30)':<40} {'peer':<10} {pw:8.2f} "
+        pc = med([x.get("cpu") for x in ok])
+        print(f"{'1e6 (CGAL jet_smooth_point_set k=30)':<40} {'peer':<10} {pw:8.2f} {pc:7.2f} "
               f"{'':>8} {1e6 / pw / 1e6:7.3f} {med([x['rss'] for x in ok]) / 2**20:8.0f} "
               f"{'':>9} {lds:>5}  smooth={sm:.2f}")
         for b in backends:
