@@ -373,3 +373,13 @@ TEST(Convert, ReportsWhatTheTargetDrops) {
   EXPECT_NE(text.find("element range_grid 3\nproperty list uchar int vertex_indices\n"),
             std::string::npos);
 }
+
+TEST(Empty, ZeroPointCloudRoundTripsInEveryFormat) {
+  const PointCloud c = make_cloud({}, {}, {});
+  for (const char* name : {"z.ply", "z.xyz", "z.pcd", "z.las", "z.off", "z.csv"}) {
+    SCOPED_TRACE(name);
+    const std::string p = tmp(name);
+    write_cloud(p, c);
+    EXPECT_EQ(read_cloud(p).size(), 0u);
+  }
+}

@@ -153,7 +153,8 @@ void write_xyz(const std::string& path, const PointCloud& c, WriteReport& rep) {
   bool custom = false;
   for (std::size_t k = 0; k < c.attributes.size(); ++k)
     custom = custom || c.attributes[k].name != column_name(k + 3, c.attributes.size() + 3);
-  const bool header = csv || (ex && ex->header) || custom;
+  // An empty cloud still gets its column names, so the file reads back (as 0 points).
+  const bool header = csv || (ex && ex->header) || custom || c.size() == 0;
   const bool count_line = ext == ".pts" || (ex && ex->count_line && !csv);
   report_foreign_extras(c, Format::Xyz, rep);
 
