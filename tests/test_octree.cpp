@@ -418,6 +418,11 @@ TEST(OctreeBuild, RebuildReusesTheObjectAndMatchesAFreshBuild) {
   EXPECT_EQ(reused.cell_count(), fresh.cell_count());
   EXPECT_EQ(reused.point_cell(), fresh.point_cell());
   expect_consistent(reused, small);
+  // Releasing the scratch changes nothing visible, and a later build still works.
+  reused.release_scratch();
+  expect_consistent(reused, small);
+  reused.build(big.x.data(), big.y.data(), big.z.data(), big.size(), 0.05f, 2);
+  expect_consistent(reused, big);
 }
 
 TEST(OctreeEstimate, RadiusIsTheSmallestReachingKOnTheSample) {

@@ -230,6 +230,11 @@ void Octree::build(const float* x, const float* y, const float* z, std::size_t n
   }
 }
 
+void Octree::release_scratch() {
+  std::vector<OctreeSortRecord>().swap(sort_a_);
+  std::vector<OctreeSortRecord>().swap(sort_b_);
+}
+
 std::uint64_t Octree::key_of(float x, float y, float z) const {
   const CellCoord c = cell_of(grid_, x, y, z);
   return sf_morton_encode(c.x, c.y, c.z);

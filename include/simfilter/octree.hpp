@@ -34,8 +34,14 @@ class Octree {
   /// Build over n points, choosing the deepest level whose cell edge is >= min_cell_edge
   /// (the ball radius), on a cube enclosing the finite points' bounding box. Degenerate boxes
   /// (flat, a line, one point) are handled. threads = 0: use all hardware threads.
+  /// The edge must exceed min_cell_edge by a relative margin of 2^(level-20) + 2^-16, so that
+  /// float rounding of cell coordinates never puts two points closer than the edge more than
+  /// one cell apart. Rebuilding the same object reuses its buffers (MCM rebuilds every step).
   void build(const float* x, const float* y, const float* z, std::size_t n, float min_cell_edge,
              int threads = 0);
+  /// Frees the build's scratch (48 bytes per point) once no rebuild is expected; queries and
+  /// later builds keep working.
+  void release_scratch();
 
   const OctreeGrid& grid() const { return grid_; }
   std::size_t num_input() const { return rank_.size(); }    ///< n given to build()
@@ -95,7 +101,6 @@ class Octree {
   std::vector<std::uint32_t> coarse_start_;  // cell-table range of each cell of a coarser level
   int coarse_shift_ = 0;                     // key bits below that coarser level
   std::vector<OctreeSortRecord> sort_a_, sort_b_;  // build scratch, kept for cheap rebuilds
-  std::vector<std::uint32_t> scratch_;
 };
 
 /// The radius at which a ball holds k points on average (self included), from a fixed-seed
