@@ -133,6 +133,8 @@ def cmd_real(args):
                         opts["sigma"] = float(opts.pop("sigma_r")) * case.radius
                     if "sigma_n_r" in opts:
                         opts["sigma_n"] = float(opts.pop("sigma_n_r")) * case.radius
+                    if opts.get("radius") == "auto":
+                        opts["radius"] = None
                     tag = "_".join(f"{k}{v}" for k, v in combo.items()) or "default"
                     m, dt, cmd = H.run_simfilter(args.cli, case, mode, opts, tag)
                     record(args.exp, case, mode, " ".join(f"{k}={v}" for k, v in combo.items()),
@@ -164,7 +166,25 @@ def table_rows(rows):
     return out
 
 
-def table_best(rows, ours="denoise", refs=("bilateral", "cgal-bilat")):
+def label_rows(spec):
+    """'exp' or 'exp=label' items, comma separated: rows of each experiment, their filter renamed
+    to label when given; CGAL rows get ' k=30' (at k = 30) and ' best k' (every k) labels."""
+    out = []
+    for item in spec.split(","):
+        exp, _, label = item.partition("=")
+        for r in load_rows(exp):
+            r = dict(r)
+            if label and r["filter"] not in ("noisy",):
+                r["filter"] = label
+            if r["filter"].startswith("cgal"):
+                if r["params"].split()[0] == "k=30":
+                    out.append(dict(r, filter=r["filter"] + " k=30"))
+                r["filter"] += " best k"
+            out.append(r)
+    return out
+
+
+def table_best(rows, ours="denoise", refs=("bilateral", "cgal-bilat k=30")):
     """Fig. 8: the minimum surface RMSE per filter per case (its edge RMSE beside it), and the
     ratio of ours to each reference filter (surface, and edge at each filter's best-surface
     setting)."""
@@ -212,7 +232,7 @@ def cmd_table(args):
             j = i + 1
             while j < len(text) and text[j] != "<!-- end -->":
                 j += 1
-            rows = [r for e in exp.split(",") for r in load_rows(e)]
+            rows = label_rows(exp)
             out += table_best(rows) if kind == "best" else table_rows(rows)
             out.append("<!-- end -->")
             i = j + 1

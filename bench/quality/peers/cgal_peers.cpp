@@ -1,4 +1,5 @@
-// cgal_peers.cpp: CGAL's jet and bilateral point-set smoothing on an XYZ file, for the quality bench.
+// cgal_peers.cpp: CGAL's jet and bilateral point-set smoothing on an XYZ file, for the quality
+// bench.
 //
 // Usage: cgal_peers jet|bilateral IN.xyz OUT.xyz [--k K] [--angle DEG] [--iters N]
 //                   [--orient gt|mst|none]
@@ -71,11 +72,16 @@ int main(int argc, char** argv) {
   std::string orient;
   for (int i = 4; i + 1 < argc; i += 2) {
     const std::string opt = argv[i];
-    if (opt == "--k") k = static_cast<unsigned>(std::atoi(argv[i + 1]));
-    else if (opt == "--angle") angle = std::atof(argv[i + 1]);
-    else if (opt == "--iters") iters = std::atoi(argv[i + 1]);
-    else if (opt == "--orient") orient = argv[i + 1];
-    else return usage();
+    if (opt == "--k")
+      k = static_cast<unsigned>(std::atoi(argv[i + 1]));
+    else if (opt == "--angle")
+      angle = std::atof(argv[i + 1]);
+    else if (opt == "--iters")
+      iters = std::atoi(argv[i + 1]);
+    else if (opt == "--orient")
+      orient = argv[i + 1];
+    else
+      return usage();
   }
   std::vector<PointNormal> pts;
   std::vector<Vector> given;
@@ -116,8 +122,7 @@ int main(int argc, char** argv) {
   } else {
     return usage();
   }
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const std::string tmp = out_path + ".tmp";
   {
     std::ofstream out(tmp);
