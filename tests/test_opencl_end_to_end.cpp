@@ -75,6 +75,10 @@ class EndToEnd : public ::testing::TestWithParam<std::string> {
 TEST_P(EndToEnd, DenoiseAgrees) {
   simfilter::PointCloud ref = to_cloud(c_.cloud), ocl = ref;
   simfilter::DenoiseParams p;
+  // Tolerances were set for one pass over the 27-cell block (the defaults became search 2,
+  // passes 2 from bench/quality; a second pass compounds the float32 differences).
+  p.search = 1;
+  p.passes = 1;
   p.backend = simfilter::Backend::Reference;
   const simfilter::DenoiseReport rr = simfilter::denoise(ref, p);
   p.backend = simfilter::Backend::OpenCL;

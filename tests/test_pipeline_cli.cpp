@@ -44,9 +44,10 @@ TEST(PipelineCli, DenoiseWritesTheCloudAndPrintsTheReport) {
   const std::string in = write_input(dir, 11);
   const std::string out = dir + "/out.ply";
   std::string log;
-  ASSERT_EQ(simfilter_test::run_cli("denoise '" + in + "' -o '" + out +
-                                        "' --backend reference --dump smooth,weight_sum",
-                                    &log),
+  ASSERT_EQ(simfilter_test::run_cli(
+                "denoise '" + in + "' -o '" + out +
+                    "' --backend reference --search 1 --passes 1 --dump smooth,weight_sum",
+                &log),
             0)
       << log;
   EXPECT_NE(log.find("radius"), std::string::npos) << log;
@@ -67,6 +68,8 @@ TEST(PipelineCli, DenoiseWritesTheCloudAndPrintsTheReport) {
   PointCloud c = read_cloud(in);
   DenoiseParams p;
   p.backend = Backend::Reference;
+  p.search = 1;  // as the command line above
+  p.passes = 1;
   denoise(c, p);
   // (The file holds float32 absolute coordinates: equal to float rounding.)
   for (std::size_t i = 0; i < c.size(); ++i)

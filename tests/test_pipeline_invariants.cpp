@@ -34,6 +34,9 @@ void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<dou
 DenoiseParams reference_params() {
   DenoiseParams p;
   p.backend = Backend::Reference;
+  // The invariants below were measured on one pass over the 27-cell block; pin them.
+  p.search = 1;
+  p.passes = 1;
   return p;
 }
 

@@ -52,10 +52,14 @@ struct DenoiseParams {
   double radius = 0.0;        ///< ball radius, input length units; 0 = estimate from `neighbors`
   int neighbors = 30;         ///< mean ball count for the automatic radius (paper section 7.2)
   int mcm_iterations = 8;     ///< MCM projection steps for the smooth base
+                              ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
   int grid = 4;               ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
   double sigma_scale = 0.5;   ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
-  int search = 1;             ///< candidate block half-width, in cells (1 = the 27-cell block)
+                              ///< (bench/quality: within 2.1% of the swept minimum on cube,
+                              ///< cylinder, sphere and plate at 0.5% noise; smaller keeps edges)
+  int search = 2;             ///< candidate block half-width, in cells (1 = the 27-cell block;
+                              ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
   DescriptorValue descriptor_value = DescriptorValue::HeightOfV;  ///< what the nodes sample
   Interpolation interpolation = Interpolation::NormalizedGaussian;  ///< samples -> nodes
   double rbf_width = 1.0;     ///< interpolation kernel width, in grid spacings (2r / grid)
@@ -67,7 +71,8 @@ struct DenoiseParams {
   bool mcm_inverse_density = false;  ///< MCM weights 1 / (neighbour's ball count), as CGAL
   NormalOrientation orientation = NormalOrientation::Auto;  ///< sign convention of normals
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
-  int passes = 1;             ///< whole-filter passes (>1: sigma re-estimated each pass)
+  int passes = 2;             ///< whole-filter passes (>1: sigma re-estimated each pass;
+                              ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;         ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is

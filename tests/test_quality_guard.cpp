@@ -1,0 +1,135 @@
+// test_quality_guard.cpp: CI guard that default denoise beats the bilateral baseline on a noisy
+// cube.
+//
+// The margins come from bench/quality/RESULTS.md ("CI guard"): on a 30k-point cube with noise
+// 0.5% of the bbox diagonal (k = 30), default denoise measured 0.937 (surface) and 0.816
+// (edge) of our bilateral at its best setting there; this test's own sampling of the same
+// cube measures 0.945 and 0.837. The bounds leave about 1.5% and 5% of slack.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include "simfilter/cloud.hpp"
+#include "simfilter/denoise.hpp"
+
+namespace {
+
+constexpr std::uint32_t kSeed = 20120616;  // fixed: sampling and noise
+constexpr std::size_t kPoints = 30000;
+constexpr double kHalf = 0.5;         // unit cube [-0.5, 0.5]^3
+constexpr double kNoiseFrac = 0.005;  // of the bounding-box diagonal, per coordinate
+constexpr double kEdgeBand = 0.02;    // edge points: within 2% of the side from an edge
+// Bilateral at its best setting on the bench's 30k cube (2 iterations, automatic sigma_n x 2).
+constexpr int kBilateralIterations = 2;
+constexpr double kBilateralSigmaNScale = 2.0;
+// Measured ratios (denoise / bilateral) plus slack; see RESULTS.md.
+constexpr double kMaxSurfaceRatio = 0.96;
+constexpr double kMaxEdgeRatio = 0.88;
+
+// Uniform in [0, 1) from the 32-bit Mersenne twister, whose output sequence the standard fixes
+// (std::uniform_real_distribution and std::normal_distribution are not portable).
+double uniform01(std::mt19937& g) {
+  return (g() + 0.5) / 4294967296.0;
+}
+
+double gaussian(std::mt19937& g) {
+  const double u1 = uniform01(g), u2 = uniform01(g);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+}
+
+struct NoisyCube {
+  std::vector<double> x, y, z;  // noisy
+  std::vector<bool> near_edge;  // of the clean sample
+};
+
+NoisyCube make_noisy_cube() {
+  std::mt19937 g(kSeed);
+  NoisyCube c;
+  const double sd = kNoiseFrac * std::sqrt(3.0);
+  for (std::size_t i = 0; i < kPoints; ++i) {
+    const int face = static_cast<int>(g() % 6u);
+    double p[3] = {uniform01(g) - kHalf, uniform01(g) - kHalf, uniform01(g) - kHalf};
+    p[face / 2] = (face % 2 == 0) ? kHalf : -kHalf;
+    double edge = 1e9;
+    for (int ax = 0; ax < 3; ++ax) {
+      const double a = std::fabs(p[(ax + 1) % 3]) - kHalf, b = std::fabs(p[(ax + 2) % 3]) - kHalf;
+      edge = std::min(edge, std::hypot(a, b));
+    }
+    c.near_edge.push_back(edge <= kEdgeBand);
+    c.x.push_back(p[0] + sd * gaussian(g));
+    c.y.push_back(p[1] + sd * gaussian(g));
+    c.z.push_back(p[2] + sd * gaussian(g));
+  }
+  return c;
+}
+
+// Exact unsigned distance to the cube's surface.
+double cube_distance(double x, double y, double z) {
+  const double q[3] = {std::fabs(x) - kHalf, std::fabs(y) - kHalf, std::fabs(z) - kHalf};
+  double out = 0.0, in = -1e9;
+  for (double v : q) {
+    out += std::max(v, 0.0) * std::max(v, 0.0);
+    in = std::max(in, v);
+  }
+  return std::fabs(std::sqrt(out) + std::min(in, 0.0));
+}
+
+struct Rmse {
+  double surface = 0.0, edge = 0.0;
+};
+
+Rmse measure(const simfilter::PointCloud& cloud, const NoisyCube& c) {
+  double s = 0.0, e = 0.0;
+  std::size_t ne = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const double d =
+        cube_distance(cloud.absolute(i, 0), cloud.absolute(i, 1), cloud.absolute(i, 2));
+    s += d * d;
+    if (c.near_edge[i]) {
+      e += d * d;
+      ++ne;
+    }
+  }
+  return {std::sqrt(s / static_cast<double>(cloud.size())), std::sqrt(e / static_cast<double>(ne))};
+}
+
+TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnNoisyCube) {
+  SCOPED_TRACE("seed " + std::to_string(kSeed) + ", " + std::to_string(kPoints) + " points");
+  const NoisyCube c = make_noisy_cube();
+  const simfilter::PointCloud noisy = simfilter::make_cloud(c.x, c.y, c.z);
+  const Rmse before = measure(noisy, c);
+
+  simfilter::PointCloud ours = noisy;
+  simfilter::DenoiseParams dp;  // defaults, automatic radius and sigma
+  dp.backend = simfilter::Backend::Reference;
+  const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
+  ASSERT_EQ(ours.size(), kPoints);
+  ASSERT_GT(rep.radius, 0.0);
+
+  simfilter::PointCloud bil = noisy;
+  simfilter::BilateralParams bp;
+  bp.radius = rep.radius;  // the same radius for both, as the paper compares them
+  bp.iterations = kBilateralIterations;
+  bp.sigma_n_scale = kBilateralSigmaNScale;
+  bp.backend = simfilter::Backend::Reference;
+  simfilter::bilateral(bil, bp);
+
+  const Rmse a = measure(ours, c), b = measure(bil, c);
+  const std::string msg = "noisy " + std::to_string(before.surface) + " / " +
+                          std::to_string(before.edge) + ", denoise " + std::to_string(a.surface) +
+                          " / " + std::to_string(a.edge) + ", bilateral " +
+                          std::to_string(b.surface) + " / " + std::to_string(b.edge) +
+                          " (surface / edge RMSE), radius " + std::to_string(rep.radius);
+  std::printf("%s\n", msg.c_str());
+  // Both filters must actually remove noise, or the ratio says nothing.
+  EXPECT_LT(b.surface, 0.6 * before.surface) << msg;
+  EXPECT_LT(a.surface, kMaxSurfaceRatio * b.surface) << msg;
+  EXPECT_LT(a.edge, kMaxEdgeRatio * b.edge) << msg;
+}
+
+}  // namespace
