@@ -263,6 +263,22 @@ TEST(OctreeDegenerate, AllPointsIdentical) {
   EXPECT_EQ(simfilter::estimate_spacing(p.x.data(), p.y.data(), p.z.data(), p.size()), 0.f);
 }
 
+// A few coincident clusters (a file of six distinct normals read as points, say): the balls do
+// not shrink with the radius, the estimate is 0 (every ball at r = 0 already holds > k points),
+// and the exact pass runs on a bounded sample instead of every cluster pair.
+TEST(OctreeDegenerate, CoincidentClustersGiveRadiusZero) {
+  Points p;
+  const float c[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  for (int i = 0; i < 60000; ++i) p.add(c[i % 6][0], c[i % 6][1], c[i % 6][2]);
+  EXPECT_EQ(simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), 30), 0.f);
+  // Two clusters of 20 points each cannot reach k = 30 at r = 0: the radius must span them.
+  Points q;
+  for (int i = 0; i < 40; ++i) q.add(i < 20 ? 0.f : 1.f, 0.f, 0.f);
+  const float r = simfilter::estimate_radius(q.x.data(), q.y.data(), q.z.data(), q.size(), 30);
+  EXPECT_GE(r, 1.f);
+  EXPECT_LT(r, 1.0001f);
+}
+
 TEST(OctreeDegenerate, AllPointsInOneCell) {
   Points p = uniform_cube(600, 8, 5.f, 5.01f);
   Octree oct;

@@ -96,8 +96,7 @@ std::uint32_t bits_of(float f) {
 
 float estimate_radius(const float* x, const float* y, const float* z, std::size_t n, int k,
                       std::size_t sample, std::uint64_t seed) {
-  const std::vector<std::uint32_t> pick =
-      draw_sample(x, y, z, n, std::max<std::size_t>(1, sample), seed);
+  std::vector<std::uint32_t> pick = draw_sample(x, y, z, n, std::max<std::size_t>(1, sample), seed);
   std::size_t valid = 0;
   for (std::size_t i = 0; i < n; ++i) valid += finite3(x, y, z, i) ? 1 : 0;
   if (valid == 0 || k <= 1) return 0.f;
@@ -122,12 +121,14 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
   float built = -1.f, below = 0.f;
   std::vector<std::uint32_t> ball;
   bool have_below = false;
+  std::uint64_t halved_from = 0;  // total before the last halving, 0 if the last step was not one
+  std::uint64_t total = 0;
   for (int iter = 0; iter < 256; ++iter) {
     if (r > 4.f * built || r < 0.25f * built) {
       oct.build(x, y, z, n, r);
       built = r;
     }
-    std::uint64_t total = 0;
+    total = 0;
     for (const std::uint32_t i : pick) {
       ball.clear();
       oct.ball(x[i], y[i], z[i], r, ball);
@@ -137,23 +138,33 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
       have_below = true;
       below = r;
       r *= 2.f;
-    } else if (total > 8 * target && (!have_below || 0.5f * r > below)) {
+      halved_from = 0;
+    } else if (total > 8 * target && (!have_below || 0.5f * r > below) && total != halved_from) {
+      // A halving that leaves every ball as it was means the balls are clusters of coincident
+      // points (e.g. a file of a few distinct normals): stop, smaller radii change nothing.
+      halved_from = total;
       r *= 0.5f;
     } else {
       break;
     }
   }
+  // Keep the exact pass below bounded on such clusters: fewer sample points, same definition.
+  const std::uint64_t budget = 64 * target;
+  if (total > budget)
+    pick.resize(
+        std::max<std::size_t>(1, static_cast<std::size_t>(pick.size() * (budget / 2) / total)));
+  const std::uint64_t target_exact = static_cast<std::uint64_t>(k) * pick.size();
 
   // Exact counts for every radius up to r from the sorted squared distances, then bisection on
   // the radius: the smallest float r whose mean sample ball count reaches k.
   std::vector<float> d2s;
-  d2s.reserve(static_cast<std::size_t>(2 * target));
+  d2s.reserve(static_cast<std::size_t>(2 * target_exact));
   for_each_in_balls(oct, x, y, z, pick, r, [&](float d2) { d2s.push_back(d2); });
   std::sort(d2s.begin(), d2s.end());
   auto reaches_k = [&](float rr) {
     const float q = rr * rr;
     return static_cast<std::uint64_t>(std::upper_bound(d2s.begin(), d2s.end(), q) - d2s.begin()) >=
-           target;
+           target_exact;
   };
   // Non-negative floats are ordered like their bit patterns, so bisect on the bits.
   std::uint32_t lo = 0, hi = bits_of(r);
