@@ -1,35 +1,56 @@
 // cloud.cpp: PointCloud and Attribute helpers.
-#include <simfilter/cloud.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <simfilter/cloud.hpp>
 #include <stdexcept>
+
+#include "common/scalar.hpp"
 
 namespace simfilter {
 
 std::size_t scalar_size(ScalarType t) {
   switch (t) {
-    case ScalarType::Int8: case ScalarType::UInt8: return 1;
-    case ScalarType::Int16: case ScalarType::UInt16: return 2;
-    case ScalarType::Int32: case ScalarType::UInt32: case ScalarType::Float32: return 4;
-    case ScalarType::Int64: case ScalarType::UInt64: case ScalarType::Float64: return 8;
+    case ScalarType::Int8:
+    case ScalarType::UInt8:
+      return 1;
+    case ScalarType::Int16:
+    case ScalarType::UInt16:
+      return 2;
+    case ScalarType::Int32:
+    case ScalarType::UInt32:
+    case ScalarType::Float32:
+      return 4;
+    case ScalarType::Int64:
+    case ScalarType::UInt64:
+    case ScalarType::Float64:
+      return 8;
   }
   return 1;
 }
 
 const char* scalar_name(ScalarType t) {
   switch (t) {
-    case ScalarType::Int8: return "int8";
-    case ScalarType::UInt8: return "uint8";
-    case ScalarType::Int16: return "int16";
-    case ScalarType::UInt16: return "uint16";
-    case ScalarType::Int32: return "int32";
-    case ScalarType::UInt32: return "uint32";
-    case ScalarType::Int64: return "int64";
-    case ScalarType::UInt64: return "uint64";
-    case ScalarType::Float32: return "float32";
-    case ScalarType::Float64: return "float64";
+    case ScalarType::Int8:
+      return "int8";
+    case ScalarType::UInt8:
+      return "uint8";
+    case ScalarType::Int16:
+      return "int16";
+    case ScalarType::UInt16:
+      return "uint16";
+    case ScalarType::Int32:
+      return "int32";
+    case ScalarType::UInt32:
+      return "uint32";
+    case ScalarType::Int64:
+      return "int64";
+    case ScalarType::UInt64:
+      return "uint64";
+    case ScalarType::Float32:
+      return "float32";
+    case ScalarType::Float64:
+      return "float64";
   }
   return "?";
 }
@@ -58,37 +79,73 @@ void store_clamped(std::uint8_t* p, double v) {
 }
 }  // namespace
 
-double Attribute::get(std::size_t i) const {
-  const std::uint8_t* p = bytes.data() + i * scalar_size(type);
-  switch (type) {
-    case ScalarType::Int8: return load<std::int8_t>(p);
-    case ScalarType::UInt8: return load<std::uint8_t>(p);
-    case ScalarType::Int16: return load<std::int16_t>(p);
-    case ScalarType::UInt16: return load<std::uint16_t>(p);
-    case ScalarType::Int32: return load<std::int32_t>(p);
-    case ScalarType::UInt32: return load<std::uint32_t>(p);
-    case ScalarType::Int64: return static_cast<double>(load<std::int64_t>(p));
-    case ScalarType::UInt64: return static_cast<double>(load<std::uint64_t>(p));
-    case ScalarType::Float32: return load<float>(p);
-    case ScalarType::Float64: return load<double>(p);
+double scalar_to_double(ScalarType t, const std::uint8_t* p) {
+  switch (t) {
+    case ScalarType::Int8:
+      return load<std::int8_t>(p);
+    case ScalarType::UInt8:
+      return load<std::uint8_t>(p);
+    case ScalarType::Int16:
+      return load<std::int16_t>(p);
+    case ScalarType::UInt16:
+      return load<std::uint16_t>(p);
+    case ScalarType::Int32:
+      return load<std::int32_t>(p);
+    case ScalarType::UInt32:
+      return load<std::uint32_t>(p);
+    case ScalarType::Int64:
+      return static_cast<double>(load<std::int64_t>(p));
+    case ScalarType::UInt64:
+      return static_cast<double>(load<std::uint64_t>(p));
+    case ScalarType::Float32:
+      return load<float>(p);
+    case ScalarType::Float64:
+      return load<double>(p);
   }
   return 0.0;
 }
 
-void Attribute::set(std::size_t i, double v) {
-  std::uint8_t* p = bytes.data() + i * scalar_size(type);
-  switch (type) {
-    case ScalarType::Int8: store_clamped<std::int8_t>(p, v); break;
-    case ScalarType::UInt8: store_clamped<std::uint8_t>(p, v); break;
-    case ScalarType::Int16: store_clamped<std::int16_t>(p, v); break;
-    case ScalarType::UInt16: store_clamped<std::uint16_t>(p, v); break;
-    case ScalarType::Int32: store_clamped<std::int32_t>(p, v); break;
-    case ScalarType::UInt32: store_clamped<std::uint32_t>(p, v); break;
-    case ScalarType::Int64: store_clamped<std::int64_t>(p, v); break;
-    case ScalarType::UInt64: store_clamped<std::uint64_t>(p, v); break;
-    case ScalarType::Float32: store_clamped<float>(p, v); break;
-    case ScalarType::Float64: store_clamped<double>(p, v); break;
+void store_scalar(ScalarType t, double v, std::uint8_t* p) {
+  switch (t) {
+    case ScalarType::Int8:
+      store_clamped<std::int8_t>(p, v);
+      break;
+    case ScalarType::UInt8:
+      store_clamped<std::uint8_t>(p, v);
+      break;
+    case ScalarType::Int16:
+      store_clamped<std::int16_t>(p, v);
+      break;
+    case ScalarType::UInt16:
+      store_clamped<std::uint16_t>(p, v);
+      break;
+    case ScalarType::Int32:
+      store_clamped<std::int32_t>(p, v);
+      break;
+    case ScalarType::UInt32:
+      store_clamped<std::uint32_t>(p, v);
+      break;
+    case ScalarType::Int64:
+      store_clamped<std::int64_t>(p, v);
+      break;
+    case ScalarType::UInt64:
+      store_clamped<std::uint64_t>(p, v);
+      break;
+    case ScalarType::Float32:
+      store_clamped<float>(p, v);
+      break;
+    case ScalarType::Float64:
+      store_clamped<double>(p, v);
+      break;
   }
+}
+
+double Attribute::get(std::size_t i) const {
+  return scalar_to_double(type, bytes.data() + i * scalar_size(type));
+}
+
+void Attribute::set(std::size_t i, double v) {
+  store_scalar(type, v, bytes.data() + i * scalar_size(type));
 }
 
 bool PointCloud::valid(std::size_t i) const {

@@ -11,6 +11,8 @@
 #include <string_view>
 #include <vector>
 
+#include "common/scalar.hpp"
+
 namespace simfilter::io {
 
 /// A whole input file in memory (inputs are read once, then parsed in place).
@@ -103,11 +105,9 @@ void store_le(std::uint8_t* p, T v) {
   std::memcpy(p, &v, sizeof(T));
 }
 
-/// Store v as type t at p (native order): rounded and clamped for integers, NaN -> 0, as
-/// Attribute::set does, without allocating.
-void store_scalar(ScalarType t, double v, std::uint8_t* p);
-/// Value of type t at p (native order) as double.
-double scalar_to_double(ScalarType t, const std::uint8_t* p);
+// store_scalar / scalar_to_double: common/scalar.hpp (shared with Attribute).
+using simfilter::scalar_to_double;
+using simfilter::store_scalar;
 bool is_float_type(ScalarType t);
 
 /// Set the cloud's positions from absolute coordinates: origin = centre of the finite points'
