@@ -384,6 +384,26 @@ void finish(Setup& s, const ProgressFn& progress, const char* last_stage) {
   s.report.total_seconds = std::chrono::duration<double>(Clock::now() - s.start).count();
 }
 
+// Fewer valid points than a plane fit needs: every valid point stays, the run ends here.
+bool too_few_to_fit(Setup& s, const ProgressFn& progress) {
+  if (s.valid.index.size() >= SF_MIN_BALL) return false;
+  s.report.isolated = s.valid.index.size();
+  finish(s, progress, "radius");
+  return true;
+}
+
+// Write positions held in working order (buffer index k) back to the cloud's points.
+void store_positions(PointCloud& cloud, const Setup& s, const Buffers& b,
+                     const std::vector<float>& x, const std::vector<float>& y,
+                     const std::vector<float>& z) {
+  for (std::size_t k = 0; k < b.n; ++k) {
+    const std::uint32_t i = s.valid.index[b.input_index[k]];
+    cloud.x[i] = x[k];
+    cloud.y[i] = y[k];
+    cloud.z[i] = z[k];
+  }
+}
+
 }  // namespace
 }  // namespace pipeline
 
@@ -400,11 +420,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   Setup s;
   setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
         params.progress);
-  if (s.valid.index.size() < SF_MIN_BALL) {  // nothing can be fitted: every valid point stays
-    s.report.isolated = s.valid.index.size();
-    finish(s, params.progress, "radius");
-    return s.report;
-  }
+  if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   std::vector<float> inx, iny, inz;
   const bool have_normals = input_normals(cloud, s.valid, inx, iny, inz);
@@ -451,11 +467,7 @@ DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
   Setup s;
   setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
         params.progress);
-  if (s.valid.index.size() < SF_MIN_BALL) {
-    s.report.isolated = s.valid.index.size();
-    finish(s, params.progress, "radius");
-    return s.report;
-  }
+  if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   const StageParams sp = stage_params(params, s.radius);
   Octree tree;
@@ -465,12 +477,7 @@ DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED_MCM);
   finish(s, params.progress, "mcm");
-  for (std::size_t k = 0; k < b.n; ++k) {
-    const std::uint32_t i = s.valid.index[b.input_index[k]];
-    cloud.x[i] = b.sx[k];
-    cloud.y[i] = b.sy[k];
-    cloud.z[i] = b.sz[k];
-  }
+  store_positions(cloud, s, b, b.sx, b.sy, b.sz);
   return s.report;
 }
 
@@ -488,11 +495,7 @@ DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
   Setup s;
   setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
         params.progress);
-  if (s.valid.index.size() < SF_MIN_BALL) {
-    s.report.isolated = s.valid.index.size();
-    finish(s, params.progress, "radius");
-    return s.report;
-  }
+  if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   StageParams sp;
   sp.radius = s.radius;
@@ -538,12 +541,7 @@ DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(ever, SF_FLAG_BILATERAL);
   finish(s, params.progress, "bilateral");
-  for (std::size_t k = 0; k < b.n; ++k) {
-    const std::uint32_t i = s.valid.index[b.input_index[k]];
-    cloud.x[i] = b.px[k];
-    cloud.y[i] = b.py[k];
-    cloud.z[i] = b.pz[k];
-  }
+  store_positions(cloud, s, b, b.px, b.py, b.pz);
   return s.report;
 }
 
