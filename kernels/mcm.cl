@@ -1,9 +1,9 @@
 /* mcm.cl: one mean-curvature-motion step: each point projected on the regression plane of its
  * ball (ALGORITHM.md section 2), and the ball counts used by the inverse-density weights. */
 #pragma OPENCL FP_CONTRACT OFF
-#include "common/sf_morton.h"
-#include "common/sf_geom.h"
 #include "common/sf_block.h"
+#include "common/sf_geom.h"
+#include "common/sf_morton.h"
 
 #ifndef WG_SIZE
 #define WG_SIZE 64
@@ -12,9 +12,9 @@
 /* One work-item per point of [first, first + count) in sorted order. Neighbour slot s is read
  * at s - base (the window of the batch). Output index i - first. */
 /* Inverse-density weight 1 / |B(p)| of every point, for the weighted MCM variant. */
-__kernel void ball_weights(uint first, uint count, uint base, __global const float *px,
-                         __global const float *py, __global const float *pz, SF_TREE_ARGS,
-                         float r, __global float *out_w) {
+__kernel void ball_weights(uint first, uint count, uint base, __global const float* px,
+                           __global const float* py, __global const float* pz, SF_TREE_ARGS,
+                           float r, __global float* out_w) {
   uint g = get_global_id(0);
   if (g >= count) return;
   const float r2 = r * r; /* as the host computes it */
@@ -30,10 +30,15 @@ __kernel void ball_weights(uint first, uint count, uint base, __global const flo
   out_w[g] = 1.0f / (float)k;
 }
 
-/* ball_w: the weights of ball_weights, read only when weighted != 0 (any buffer otherwise). */
-__kernel void mcm_step(uint first, uint count, uint base, __global const float *px,
-                       __global const float *py, __global const float *pz, SF_TREE_ARGS, float r, int weighted, __global const float *ball_w, __global float *sx,
-                       __global float *sy, __global float *sz, __global uchar *flags) {
+/* First half of an MCM step: the ball's centroid offset m and covariance M (both divided by the
+ * ball's weight) per point, into mom[j * count + g] for j = 0..8 (m.x, m.y, m.z, M.a00, a01,
+ * a02, a11, a12, a22), and iso[g] = 1 where the ball holds fewer than SF_MIN_BALL points (the
+ * point is then not moved and flagged). ball_w: the weights of ball_weights, read only when
+ * weighted != 0 (any buffer otherwise). */
+__kernel void mcm_moments(uint first, uint count, uint base, __global const float* px,
+                          __global const float* py, __global const float* pz, SF_TREE_ARGS, float r,
+                          int weighted, __global const float* ball_w, __global float* mom,
+                          __global uchar* iso, __global uchar* flags) {
   uint g = get_global_id(0);
   if (g >= count) return;
   const float r2 = r * r; /* as the host computes it */
@@ -45,12 +50,12 @@ __kernel void mcm_step(uint first, uint count, uint base, __global const float *
   uint ball[SF_BALL_CACHE];
   uint k = sf_ball_collect(x, y, z, &cl, px, py, pz, base, r2, 0, 0, ball);
   if (k < SF_MIN_BALL) {
-    sx[g] = x;
-    sy[g] = y;
-    sz[g] = z;
+    for (int j = 0; j < 9; ++j) mom[(size_t)j * count + g] = 0.0f;
+    iso[g] = (uchar)1;
     flags[g] = (uchar)(flags[g] | SF_FLAG_ISOLATED_MCM);
     return;
   }
+  iso[g] = (uchar)0;
   const int cached = k < SF_BALL_CACHE;
   float wsum = 0.0f;
   sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
@@ -110,10 +115,61 @@ __kernel void mcm_step(uint first, uint count, uint base, __global const float *
     }
   }
   M = sf_sym3_scale(M, inv);
-  sf_eig3 eg = sf_eig_sym3(M);
-  sf_vec3 n = eg.vec[0];
-  sf_vec3 o = sf_add(p, sf_scale(n, sf_dot(m, n)));
-  sx[g] = o.x;
-  sy[g] = o.y;
-  sz[g] = o.z;
+  mom[g] = m.x;
+  mom[(size_t)count + g] = m.y;
+  mom[(size_t)2 * count + g] = m.z;
+  mom[(size_t)3 * count + g] = M.a00;
+  mom[(size_t)4 * count + g] = M.a01;
+  mom[(size_t)5 * count + g] = M.a02;
+  mom[(size_t)6 * count + g] = M.a11;
+  mom[(size_t)7 * count + g] = M.a12;
+  mom[(size_t)8 * count + g] = M.a22;
+}
+
+/* Second half: each point moved along the smallest eigenvector n of M by <m, n> (its projection
+ * on the regression plane), or kept where iso != 0. One work-item per 16 points: the eigen
+ * solver runs on float16 lanes (sf_eig_sym3_raw_f16, the scalar operations lane by lane), the
+ * last partial group point by point. Positions are read at px[off + j] (off = first - base). */
+__kernel void mcm_project(uint count, uint off, __global const float* px, __global const float* py,
+                          __global const float* pz, __global const float* mom,
+                          __global const uchar* iso, __global float* sx, __global float* sy,
+                          __global float* sz) {
+  uint i0 = get_global_id(0) * 16u;
+  if (i0 >= count) return;
+  if (i0 + 16u <= count) {
+    float16 x = vload16(0, px + off + i0), y = vload16(0, py + off + i0),
+            z = vload16(0, pz + off + i0);
+    float16 mx = vload16(0, mom + i0), my = vload16(0, mom + count + i0),
+            mz = vload16(0, mom + (size_t)2 * count + i0);
+    float16 o[12];
+    sf_eig_sym3_raw_f16(
+        vload16(0, mom + (size_t)3 * count + i0), vload16(0, mom + (size_t)4 * count + i0),
+        vload16(0, mom + (size_t)5 * count + i0), vload16(0, mom + (size_t)6 * count + i0),
+        vload16(0, mom + (size_t)7 * count + i0), vload16(0, mom + (size_t)8 * count + i0), o);
+    /* o = p + n <m, n>, as sf_add(p, sf_scale(n, sf_dot(m, n))) */
+    float16 d = mx * o[3] + my * o[4] + mz * o[5];
+    int16 keep = convert_int16(vload16(0, iso + i0)) != 0;
+    vstore16(keep ? x : x + o[3] * d, 0, sx + i0);
+    vstore16(keep ? y : y + o[4] * d, 0, sy + i0);
+    vstore16(keep ? z : z + o[5] * d, 0, sz + i0);
+    return;
+  }
+  for (uint g = i0; g < count; ++g) {
+    sf_vec3 p = sf_v3(px[off + g], py[off + g], pz[off + g]);
+    sf_vec3 m = sf_v3(mom[g], mom[(size_t)count + g], mom[(size_t)2 * count + g]);
+    sf_sym3 M;
+    M.a00 = mom[(size_t)3 * count + g];
+    M.a01 = mom[(size_t)4 * count + g];
+    M.a02 = mom[(size_t)5 * count + g];
+    M.a11 = mom[(size_t)6 * count + g];
+    M.a12 = mom[(size_t)7 * count + g];
+    M.a22 = mom[(size_t)8 * count + g];
+    sf_eig3 eg = sf_eig_sym3(M);
+    sf_vec3 n = eg.vec[0];
+    sf_vec3 o = sf_add(p, sf_scale(n, sf_dot(m, n)));
+    const int keep = iso[g] != 0;
+    sx[g] = keep ? p.x : o.x;
+    sy[g] = keep ? p.y : o.y;
+    sz[g] = keep ? p.z : o.z;
+  }
 }

@@ -86,16 +86,25 @@ class OpenCLBackend final : public StageBackend {
       }
     }
     const cl_int weighted = p.mcm_inverse_density ? 1 : 0;
-    for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
+    // Outputs per point: the nine moments (the largest), then positions and flags.
+    for (const Batch& bt : plan(tree, hw, sizeof(float), 9 * sizeof(float))) {
       const TreeBuffers tb = tree_for(t, bt);
       auto x = window(tree, X, bt), y = window(tree, Y, bt), z = window(tree, Z, bt);
       auto w = weighted ? window(tree, weights, bt) : ctx_->buffer<float>(1);
       auto sx = out<float>(bt), sy = out<float>(bt), sz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
-      Kernel k = kernel("mcm.cl", "", "mcm_step");
+      // Two kernels: the ball sums (data-dependent loops, one point per work-item), then the
+      // eigen solve and projection, 16 points per work-item on float16 lanes.
+      auto mom = ctx_->buffer<float>(static_cast<std::size_t>(bt.count) * 9, CL_MEM_READ_WRITE);
+      auto iso = ctx_->buffer<cl_uchar>(bt.count, CL_MEM_READ_WRITE);
+      Kernel k = kernel("mcm.cl", "", "mcm_moments");
       Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << weighted << w
-              << sx << sy << sz << fl;
+              << mom << iso << fl;
       launch(k, bt.count);
+      Kernel kp = kernel("mcm.cl", "", "mcm_project");
+      Args(kp) << bt.count << static_cast<cl_uint>(bt.first - bt.base) << x << y << z << mom << iso
+               << sx << sy << sz;
+      launch(kp, (bt.count + 15) / 16);  // 16 points per work-item
       fetch(sx, b.sx.data() + bt.first, bt.count);
       fetch(sy, b.sy.data() + bt.first, bt.count);
       fetch(sz, b.sz.data() + bt.first, bt.count);

@@ -25,7 +25,8 @@
 #endif
 
 /* Jacobi sweeps: cyclic Jacobi converges quadratically; 3x3 float matrices are diagonal to
- * rounding after 4 sweeps, 6 leave a margin. Fixed so host and device do identical work. */
+ * rounding after 4 sweeps (their off-diagonal entries underflow to exact zeros after 4-5), 6
+ * leave a margin. Host and device get the same results (see sf_eig_sym3). */
 #define SF_JACOBI_SWEEPS 6
 
 /* Point flags (one byte per point). */
@@ -59,14 +60,24 @@ SF_INLINE sf_vec3 sf_v3(float x, float y, float z) {
   r.z = z;
   return r;
 }
-SF_INLINE sf_vec3 sf_add(sf_vec3 a, sf_vec3 b) { return sf_v3(a.x + b.x, a.y + b.y, a.z + b.z); }
-SF_INLINE sf_vec3 sf_sub(sf_vec3 a, sf_vec3 b) { return sf_v3(a.x - b.x, a.y - b.y, a.z - b.z); }
-SF_INLINE sf_vec3 sf_scale(sf_vec3 a, float s) { return sf_v3(a.x * s, a.y * s, a.z * s); }
-SF_INLINE float sf_dot(sf_vec3 a, sf_vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+SF_INLINE sf_vec3 sf_add(sf_vec3 a, sf_vec3 b) {
+  return sf_v3(a.x + b.x, a.y + b.y, a.z + b.z);
+}
+SF_INLINE sf_vec3 sf_sub(sf_vec3 a, sf_vec3 b) {
+  return sf_v3(a.x - b.x, a.y - b.y, a.z - b.z);
+}
+SF_INLINE sf_vec3 sf_scale(sf_vec3 a, float s) {
+  return sf_v3(a.x * s, a.y * s, a.z * s);
+}
+SF_INLINE float sf_dot(sf_vec3 a, sf_vec3 b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
 SF_INLINE sf_vec3 sf_cross(sf_vec3 a, sf_vec3 b) {
   return sf_v3(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x);
 }
-SF_INLINE float sf_norm(sf_vec3 a) { return SF_SQRT(sf_dot(a, a)); }
+SF_INLINE float sf_norm(sf_vec3 a) {
+  return SF_SQRT(sf_dot(a, a));
+}
 /* Unit vector along a; the zero vector stays zero. */
 SF_INLINE sf_vec3 sf_normalize(sf_vec3 a) {
   float l = sf_norm(a);
@@ -115,99 +126,22 @@ SF_INLINE sf_sym3 sf_sym3_scale(sf_sym3 m, float s) {
   return m;
 }
 
-/* One Jacobi rotation annihilating a[p][q] (p < q, r the third index), accumulated into v. */
-SF_INLINE void sf_jacobi_rotate(float a[3][3], float v[3][3], int p, int q, int r) {
-  float apq = a[p][q];
-  if (apq == 0.0f) return;
-  float theta = (a[q][q] - a[p][p]) / (2.0f * apq);
-  float at = SF_FABS(theta);
-  float t;
-  if (at > 1.0e18f) {
-    t = 0.5f / theta; /* theta^2 would overflow; t = 1/(2 theta) to float precision */
-  } else {
-    t = 1.0f / (at + SF_SQRT(theta * theta + 1.0f));
-    if (theta < 0.0f) t = -t;
-  }
-  float c = 1.0f / SF_SQRT(t * t + 1.0f);
-  float s = t * c;
-  float arp = a[r][p];
-  float arq = a[r][q];
-  a[p][p] = a[p][p] - t * apq;
-  a[q][q] = a[q][q] + t * apq;
-  a[p][q] = 0.0f;
-  a[q][p] = 0.0f;
-  a[r][p] = c * arp - s * arq;
-  a[p][r] = a[r][p];
-  a[r][q] = s * arp + c * arq;
-  a[q][r] = a[r][q];
-  for (int k = 0; k < 3; ++k) {
-    float vkp = v[k][p];
-    float vkq = v[k][q];
-    v[k][p] = c * vkp - s * vkq;
-    v[k][q] = s * vkp + c * vkq;
-  }
-}
+/* The Jacobi solver, scalar (host and device) and, in OpenCL, 16 lanes wide (float16): the same
+ * operations lane by lane, so both give the scalar results bit for bit. */
+#include "common/sf_eig_body.h"
+SF_EIG_DEFINE(float, int, _f)
+#ifdef __OPENCL_VERSION__
+SF_EIG_DEFINE(float16, int16, _f16)
+#endif
 
-/* Eigenvalues (ascending) and unit eigenvectors of a symmetric 3x3 matrix by cyclic Jacobi with a
- * fixed sweep count. The matrix is scaled by its largest entry first (scale invariance, no
- * under/overflow). Ties in eigenvalue keep the Jacobi order (stable sort). Each eigenvector's
- * sign is fixed: its component of largest magnitude (first one on ties) is positive. */
+/* Eigenvalues (ascending) and unit eigenvectors of a symmetric 3x3 matrix (sf_eig_sym3_raw). */
 SF_INLINE sf_eig3 sf_eig_sym3(sf_sym3 m) {
+  float o[12];
+  sf_eig_sym3_raw_f(m.a00, m.a01, m.a02, m.a11, m.a12, m.a22, o);
   sf_eig3 e;
-  float a[3][3];
-  float v[3][3];
-  float s = SF_FABS(m.a00);
-  if (SF_FABS(m.a01) > s) s = SF_FABS(m.a01);
-  if (SF_FABS(m.a02) > s) s = SF_FABS(m.a02);
-  if (SF_FABS(m.a11) > s) s = SF_FABS(m.a11);
-  if (SF_FABS(m.a12) > s) s = SF_FABS(m.a12);
-  if (SF_FABS(m.a22) > s) s = SF_FABS(m.a22);
-  float inv = s > 0.0f ? 1.0f / s : 0.0f;
-  a[0][0] = m.a00 * inv;
-  a[0][1] = m.a01 * inv;
-  a[0][2] = m.a02 * inv;
-  a[1][1] = m.a11 * inv;
-  a[1][2] = m.a12 * inv;
-  a[2][2] = m.a22 * inv;
-  a[1][0] = a[0][1];
-  a[2][0] = a[0][2];
-  a[2][1] = a[1][2];
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) v[i][j] = i == j ? 1.0f : 0.0f;
-  for (int sweep = 0; sweep < SF_JACOBI_SWEEPS; ++sweep) {
-    sf_jacobi_rotate(a, v, 0, 1, 2);
-    sf_jacobi_rotate(a, v, 0, 2, 1);
-    sf_jacobi_rotate(a, v, 1, 2, 0);
-  }
-  int idx[3];
-  idx[0] = 0;
-  idx[1] = 1;
-  idx[2] = 2;
-  /* stable 3-element sort by eigenvalue, ascending */
-  if (a[idx[1]][idx[1]] < a[idx[0]][idx[0]]) {
-    int t = idx[0];
-    idx[0] = idx[1];
-    idx[1] = t;
-  }
-  if (a[idx[2]][idx[2]] < a[idx[1]][idx[1]]) {
-    int t = idx[1];
-    idx[1] = idx[2];
-    idx[2] = t;
-    if (a[idx[1]][idx[1]] < a[idx[0]][idx[0]]) {
-      t = idx[0];
-      idx[0] = idx[1];
-      idx[1] = t;
-    }
-  }
   for (int k = 0; k < 3; ++k) {
-    int c = idx[k];
-    e.val[k] = a[c][c] * s;
-    sf_vec3 u = sf_v3(v[0][c], v[1][c], v[2][c]);
-    float ax = SF_FABS(u.x), ay = SF_FABS(u.y), az = SF_FABS(u.z);
-    float big = u.x;
-    if (ay > ax && ay >= az) big = u.y;
-    else if (az > ax && az > ay) big = u.z;
-    e.vec[k] = big < 0.0f ? sf_scale(u, -1.0f) : u;
+    e.val[k] = o[k];
+    e.vec[k] = sf_v3(o[3 + 3 * k], o[4 + 3 * k], o[5 + 3 * k]);
   }
   return e;
 }
@@ -217,8 +151,10 @@ SF_INLINE sf_eig3 sf_eig_sym3(sf_sym3 m) {
 SF_INLINE sf_vec3 sf_fallback_tangent(sf_vec3 n) {
   float ax = SF_FABS(n.x), ay = SF_FABS(n.y), az = SF_FABS(n.z);
   sf_vec3 e = sf_v3(1.0f, 0.0f, 0.0f);
-  if (ay < ax && ay <= az) e = sf_v3(0.0f, 1.0f, 0.0f);
-  else if (az < ax && az < ay) e = sf_v3(0.0f, 0.0f, 1.0f);
+  if (ay < ax && ay <= az)
+    e = sf_v3(0.0f, 1.0f, 0.0f);
+  else if (az < ax && az < ay)
+    e = sf_v3(0.0f, 0.0f, 1.0f);
   return sf_normalize(sf_sub(e, sf_scale(n, sf_dot(e, n))));
 }
 
