@@ -77,29 +77,43 @@ TEST(OctreeMorton, Dist2IsEvaluatedInFixedOrder) {
   }
 }
 
-TEST(OctreeGrid, DeepestLevelWithCellEdgeAtLeastR) {
+TEST(OctreeGrid, CellEdgeTracksRAtTheShallowestCoveringLevel) {
+  using simfilter::octree_detail::rounding_margin;
   const float lo[3] = {-1.f, -0.5f, 0.f}, hi[3] = {3.f, 0.5f, 1.f};  // extent 4 along x
   for (float r : {0.001f, 0.01f, 0.0312f, 0.03125f, 0.1f, 0.5f, 1.f, 2.f, 3.99f, 4.f}) {
     const auto g = simfilter::octree_detail::choose_grid(lo, hi, true, r);
     SCOPED_TRACE("r=" + std::to_string(r));
-    EXPECT_GE(g.cell, r);
     EXPECT_LE(g.level, 21);
     EXPECT_EQ(g.dim, 1u << g.level);
-    EXPECT_EQ(g.min[0], -1.f);
-    EXPECT_EQ(g.min[1], -0.5f);
-    EXPECT_EQ(g.min[2], 0.f);
-    EXPECT_GE(static_cast<double>(g.cell) * g.dim, 4.0);  // the cube encloses the box
-    if (g.level < 21 && r <= 4.f) {
-      // One level deeper the cell would be smaller than r (up to the rounding margin).
-      const double deeper = g.cell / 2.0;
-      EXPECT_LT(deeper, r * (1.0 + simfilter::octree_detail::rounding_margin(g.level + 1)));
+    // The cube encloses the box, centred on it.
+    const double side = static_cast<double>(g.cell) * g.dim;
+    EXPECT_GE(side, 4.0);
+    const float want_lo[3] = {-1.f, -0.5f, 0.f}, want_hi[3] = {3.f, 0.5f, 1.f};
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_LE(g.min[a], want_lo[a]);
+      EXPECT_NEAR(g.min[a] + 0.5 * side, 0.5 * (want_lo[a] + want_hi[a]), 1e-6 * side) << a;
+    }
+    // The edge is r plus the rounding margin (and a float step), whatever the box size...
+    EXPECT_GE(static_cast<double>(g.cell), r * (1.0 + rounding_margin(g.level)));
+    EXPECT_LE(static_cast<double>(g.cell), r * (1.0 + 3.0 * rounding_margin(g.level)) + 1e-12);
+    // ...at the shallowest level whose cells cover the box.
+    if (g.level > 0) {
+      EXPECT_LT(static_cast<double>(g.cell) * (g.dim / 2), 4.0);
     }
     EXPECT_EQ(g.cell * g.inv_cell, 1.f);
   }
-  // Away from the margin the level is exactly log2(E / r) rounded down.
-  EXPECT_EQ(simfilter::octree_detail::choose_grid(lo, hi, true, 0.1f).level, 5);  // 4/32=0.125
-  EXPECT_EQ(simfilter::octree_detail::choose_grid(lo, hi, true, 0.2f).level, 4);  // 4/16=0.25
-  EXPECT_EQ(simfilter::octree_detail::choose_grid(lo, hi, true, 1e-9f).level, 21);
+  // h / r does not depend on the cloud's extent (it did with a power-of-two split of the box).
+  for (float e : {1.f, 1.3f, 1.7f, 2.f, 3.1f}) {
+    const float ehi[3] = {e, e, e}, zero[3] = {0.f, 0.f, 0.f};
+    const auto g = simfilter::octree_detail::choose_grid(zero, ehi, true, 0.01f);
+    EXPECT_NEAR(g.cell / 0.01f, 1.0, 3e-3) << "extent " << e;
+  }
+  EXPECT_EQ(simfilter::octree_detail::choose_grid(lo, hi, true, 0.1f).level, 6);  // 64 x 0.1 >= 4
+  EXPECT_EQ(simfilter::octree_detail::choose_grid(lo, hi, true, 0.2f).level, 5);  // 32 x 0.2 >= 4
+  // r too small for 2^21 cells: the deepest level, with an edge above r.
+  const auto tiny = simfilter::octree_detail::choose_grid(lo, hi, true, 1e-9f);
+  EXPECT_EQ(tiny.level, 21);
+  EXPECT_GE(tiny.cell, 1e-9f);
 }
 
 TEST(OctreeGrid, DegenerateBoxes) {
@@ -119,14 +133,13 @@ TEST(OctreeGrid, DegenerateBoxes) {
   EXPECT_GE(g.cell, 0.5f);
   // A line and a flat box: the largest extent sets the cube.
   const float lo[3] = {0.f, 5.f, 5.f}, hi[3] = {8.f, 5.f, 5.f};
-  g = choose_grid(lo, hi, true, 0.99f);
-  EXPECT_EQ(g.level, 3);
-  EXPECT_EQ(g.cell, 1.f);
+  g = choose_grid(lo, hi, true, 1.f);
+  EXPECT_EQ(g.level, 3);  // 8 cells of edge r (1 + margin) cover 8
   // A cell edge of exactly r is refused: float rounding of cell coordinates needs a margin.
-  EXPECT_EQ(choose_grid(lo, hi, true, 1.f).level, 2);
+  EXPECT_GT(g.cell, 1.f);
   const float flo[3] = {0.f, 0.f, 0.f}, fhi[3] = {8.f, 4.f, 1e-6f};
   g = choose_grid(flo, fhi, true, 0.49f);
-  EXPECT_EQ(g.level, 4);
+  EXPECT_EQ(g.level, 5);  // 16 x 0.49 < 8 <= 32 x 0.49
   // r larger than the box: level 0 with a cell of at least r.
   g = choose_grid(flo, fhi, true, 100.f);
   EXPECT_EQ(g.level, 0);

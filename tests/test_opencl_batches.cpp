@@ -107,7 +107,14 @@ TEST(OpenCLBatches, BatchedStagesGiveTheSameBits) {
     tu.max_alloc = bytes;
     return simfilter::pipeline::make_opencl_backend(shared_context(), tu);
   };
-  auto floats = limited(4 * n / 6);  // every float buffer split in >= 6
+  // Every float buffer split in >= 6, unless the cell table (8 bytes a cell, which must fit one
+  // buffer) needs more: cells of edge r hold only a few points each. Still split in >= 2.
+  std::uint64_t table = 0;
+  for (const Octree* o : {&t.mcm_tree[0], &t.smooth_tree, &t.noisy_tree})
+    table = std::max<std::uint64_t>(table, 8 * o->num_cells());
+  const std::uint64_t float_limit = std::max<std::uint64_t>(4 * n / 6, table);
+  ASSERT_LE(float_limit, 4 * n / 2) << "the float buffers would not be split";
+  auto floats = limited(float_limit);
   auto descs = limited(64 * n / 3);  // descriptor buffers (16 floats a point) split in >= 3
   StageParams sp = t.sp;
   const Octree& mt = t.mcm_tree[0];

@@ -161,6 +161,8 @@ RotationDiff arbitrary_rotation_diff(std::size_t n, std::uint64_t seed, int sear
   DenoiseParams p = reference_params();
   p.search = search;
   p.radius = 0.2;  // fixed: the estimate's sample counts differ at float level after rotation
+  // A search of 8 cells of 0.5 (8 cells each way, octree level 3) covers the whole cloud.
+  if (search >= 8) p.cell_scale = 2.5;
   denoise(a, p);
   denoise(b, p);
   std::vector<double> d;
@@ -186,10 +188,11 @@ TEST(PipelineInvariants, ArbitraryRotationChangesOnlyTheCandidateSets) {
   // 1. Candidate block covering the whole cloud (8 cells each way, octree level 3): candidate
   //    sets are rotation invariant, so the output must rotate to float rounding (balls are the
   //    same sets barring exact-r ties, which a random cloud does not have).
-  //    Measured: 99% within 2.2e-6 r; max 1.2e-3 r (a few points whose quadrant rule or
+  //    Measured: 99% within 7.0e-5 r (2.2e-6 r on the power-of-two grid of the box: another
+  //    summation order inside the balls); max 1.2e-3 r (a few points whose quadrant rule or
   //    degenerate-frame test is a near-tie, decided differently after rounding).
   const RotationDiff whole = arbitrary_rotation_diff(3000, seed, 8, &r);
-  EXPECT_LT(whole.q99, 1e-5 * r) << "seed " << seed;
+  EXPECT_LT(whole.q99, 2e-4 * r) << "seed " << seed;
   EXPECT_LT(whole.max, 0.01 * r) << "seed " << seed;
   // 2. The 27-cell block: the candidate sets now depend on the grid's orientation. Measured
   //    on this cloud (noise 0.01 = 0.05 r): RMS 0.016 r, 99% 0.049 r, max 0.085 r; the bounds

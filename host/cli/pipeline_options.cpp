@@ -120,6 +120,9 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
   sub->add_option("--search", o.params.search,
                   "Candidate block half-width in octree cells (1 = the 27-cell block)")
       ->capture_default_str();
+  sub->add_option("--cell-scale", o.params.cell_scale,
+                  "Octree cell edge in radii (>= 1; with --search, the candidate block's size)")
+      ->capture_default_str();
   sub->add_option("--descriptor-value", o.descriptor_value,
                   "What the descriptor samples: v (height of the high-frequency field V) or "
                   "graph (height of the noisy point over the tangent plane)")

@@ -24,6 +24,28 @@ bool edge_fits(double r, float inv_cell, int level) {
 }
 }  // namespace
 
+namespace {
+// The grid of the given level whose cell edge is the smallest float h >= want that keeps the
+// rounding margin and h * (1 / h) == 1, or false when 2^level such cells cannot cover extent.
+bool exact_edge_grid(double want, double extent, double rr, int level, OctreeGrid& g) {
+  if (!(want <= static_cast<double>(FLT_MAX))) return false;
+  float h = static_cast<float>(want);
+  if (static_cast<double>(h) < want) h = std::nextafter(h, FLT_MAX);
+  if (!(h >= FLT_MIN)) h = FLT_MIN;
+  for (int tries = 0; tries < 64 && h < FLT_MAX; ++tries, h = std::nextafter(h, FLT_MAX)) {
+    const float inv = 1.0f / h;
+    if (h * inv != 1.0f || !edge_fits(rr, inv, level)) continue;
+    if (std::ldexp(static_cast<double>(h), level) < extent) return false;
+    g.level = level;
+    g.cell = h;
+    g.inv_cell = inv;
+    g.dim = 1u << level;
+    return true;
+  }
+  return false;
+}
+}  // namespace
+
 OctreeGrid choose_grid(const float lo[3], const float hi[3], bool any, float r) {
   OctreeGrid g;
   double extent = 0.0;
@@ -39,6 +61,28 @@ OctreeGrid choose_grid(const float lo[3], const float hi[3], bool any, float r) 
   const double rr =
       (r > 0.f) ? std::min(static_cast<double>(r), static_cast<double>(FLT_MAX)) : 0.0;
 
+  // The cell edge tracks r: h = r (1 + margin) at the shallowest level whose 2^level cells
+  // cover the box, so h / r is the same at every cloud size (a power-of-two split of the box
+  // would leave h / r anywhere in [1, 2), and the candidate block would grow with (h / r)^2).
+  if (edge > 0.f && rr > 0.0) {
+    for (int level = 0; level <= SF_MORTON_MAX_LEVEL; ++level) {
+      const double want = rr * (1.0 + 2.0 * rounding_margin(level));
+      if (std::ldexp(want, level) * (1.0 + 0x1p-20) < static_cast<double>(edge)) continue;
+      if (!exact_edge_grid(want, static_cast<double>(edge), rr, level, g)) continue;
+      // The grid is centred on the box (its cube is up to twice the box), so that a symmetry of
+      // the box maps cells onto cells as the box-sized cube of a power-of-two split did. Cell
+      // coordinates clamp, so a point an ulp outside the cube still lands in a border cell.
+      const double half = 0.5 * std::ldexp(static_cast<double>(g.cell), level);
+      for (int a = 0; a < 3; ++a) {
+        const double mid = 0.5 * (static_cast<double>(lo[a]) + static_cast<double>(hi[a]));
+        float m = static_cast<float>(mid - half);
+        if (static_cast<double>(m) > mid - half) m = std::nextafter(m, -FLT_MAX);
+        g.min[a] = std::min(m, lo[a]);
+      }
+      return g;
+    }
+  }
+  // r = 0, or r too small for 2^21 cells to cover the box: the deepest level with h >= r.
   if (edge > 0.f) {
     for (int level = SF_MORTON_MAX_LEVEL; level >= 0; --level) {
       const float h = std::ldexp(edge, -level);

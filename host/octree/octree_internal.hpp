@@ -18,10 +18,11 @@ int worker_count(int threads, std::size_t n, std::size_t min_per_thread = 1u << 
 void parallel_chunks(int workers, std::size_t n,
                      const std::function<void(int, std::size_t, std::size_t)>& fn);
 
-/// The grid of the deepest level (<= 21) whose cell edge is >= r, with a small safety margin
-/// (see rounding_margin), on a cube of edge max(extent) anchored at lo. any = false: no
-/// finite point. Degenerate boxes (flat, line, point) take the largest extent; a zero extent
-/// gives level 0 with a cell of edge max(r, 1) (scaled by the margin).
+/// The grid whose cell edge is r with a small safety margin (see rounding_margin), at the
+/// shallowest level (<= 21) whose cells cover a cube of edge max(extent) anchored at lo; r = 0
+/// or too small for 21 levels: the deepest level with an edge >= r. any = false: no finite point.
+/// Degenerate boxes (flat, line, point) take the largest extent; a zero extent gives level 0 with a
+/// cell of edge max(r, 1) (scaled by the margin).
 OctreeGrid choose_grid(const float lo[3], const float hi[3], bool any, float r);
 
 /// Relative margin by which the cell edge must exceed r at a level so that two points closer

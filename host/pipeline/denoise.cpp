@@ -86,6 +86,8 @@ ValidPoints gather_valid(const PointCloud& cloud) {
   if (cloud.size() > std::numeric_limits<std::uint32_t>::max() - 1)
     throw UsageError("clouds of more than 2^32 - 2 points are not supported");
   ValidPoints v;
+  for (auto* c : {&v.x, &v.y, &v.z}) c->reserve(cloud.size());  // no growth slack
+  v.index.reserve(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     if (!cloud.valid(i)) continue;
     v.x.push_back(cloud.x[i]);
@@ -119,8 +121,8 @@ double median(std::vector<float>& values) {
 // Build the octree over (x, y, z) = the given buffers and permute every buffer into its sorted
 // order, so that buffer index == sorted slot.
 void build_sorted(Octree& tree, Buffers& b, std::vector<float>& x, std::vector<float>& y,
-                  std::vector<float>& z, float radius, int threads) {
-  tree.build(x.data(), y.data(), z.data(), x.size(), radius, threads);
+                  std::vector<float>& z, float cell_edge, int threads) {
+  tree.build(x.data(), y.data(), z.data(), x.size(), cell_edge, threads);
   if (tree.num_points() != x.size()) throw ComputeError("non-finite position inside the filter");
   b.permute(tree.order());
 }
@@ -134,6 +136,7 @@ void validate(const DenoiseParams& p) {
   if (!(p.sigma >= 0.0) || !std::isfinite(p.sigma)) bad("sigma must be >= 0 (0 = automatic)");
   if (!(p.sigma_scale > 0.0) || !std::isfinite(p.sigma_scale)) bad("sigma-scale must be > 0");
   if (p.search < 0 || p.search > 8) bad("search must be in [0, 8]");
+  if (!(p.cell_scale >= 1.0 && p.cell_scale <= 8.0)) bad("cell-scale must be in [1, 8]");
   if (!(p.rbf_width > 0.0) || !std::isfinite(p.rbf_width)) bad("rbf-width must be > 0");
   if (p.rbf_samples < 4 || p.rbf_samples > kMaxRbfSamples)
     bad("rbf-samples must be in [4, " + std::to_string(kMaxRbfSamples) + "]");
@@ -187,6 +190,7 @@ void resolve_orientation(const PointCloud& cloud, const ValidPoints& v, NormalOr
 StageParams stage_params(const DenoiseParams& p, float radius) {
   StageParams sp;
   sp.radius = radius;
+  sp.cell_edge = static_cast<float>(static_cast<double>(radius) * p.cell_scale);  // >= radius
   sp.grid = p.grid;
   sp.search = p.search;
   sp.descriptor_value = p.descriptor_value;
@@ -226,7 +230,7 @@ void run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StagePa
   for (int it = 0; it < iterations; ++it) {
     run.tick("mcm", f0 + (f1 - f0) * it / iterations);
     run.timed("octree", nullptr,
-              [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.radius, threads); });
+              [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, threads); });
     run.timed("mcm", &be, [&] { be.mcm_step(tree, sp, b); });
   }
 }
@@ -239,7 +243,8 @@ void run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePar
   run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span);
   run.tick("octree", f0 + 0.4 * span);
   run.timed("octree", nullptr, [&] {
-    build_sorted(tree, b, b.sx, b.sy, b.sz, sp.radius, p.threads);
+    build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads);
+    tree.release_scratch();  // no rebuild until the next pass: 48 bytes per point less at the peak
     const std::size_t n = b.n;
     for (auto* v : {&b.vx, &b.vy, &b.vz, &b.nx, &b.ny, &b.nz, &b.t1x, &b.t1y, &b.t1z, &b.ox, &b.oy,
                     &b.oz, &b.wsum})
@@ -428,7 +433,9 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
   if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
 
-  std::vector<float> x = s.valid.x, y = s.valid.y, z = s.valid.z;
+  // The positions of each pass in valid order; the valid points' own copy is not needed past
+  // the orientation, and x, y, z are freed while a pass runs (its buffers hold them).
+  std::vector<float> x = std::move(s.valid.x), y = std::move(s.valid.y), z = std::move(s.valid.z);
   std::vector<std::uint8_t> ever(s.valid.index.size(), 0);  // flags over all passes, valid order
   Octree tree;
   Buffers b;
@@ -436,9 +443,11 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     const double f0 = 0.05 + 0.95 * pass / params.passes;
     const double f1 = 0.05 + 0.95 * (pass + 1) / params.passes;
     load_positions(b, x, y, z, inx, iny, inz);
+    for (auto* v : {&x, &y, &z}) std::vector<float>().swap(*v);
     run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0));
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
     run.timed("similarity", s.backend.get(), [&] { s.backend->similarity(tree, sp, b); });
+    for (auto* v : {&x, &y, &z}) v->resize(b.n);
     for (std::size_t k = 0; k < b.n; ++k) {
       const std::uint32_t i = b.input_index[k];
       x[i] = b.ox[k];

@@ -37,9 +37,10 @@ namespace simfilter::pipeline {
 /// Parameters of the stages in the form the backends use them (float32, lengths in the cloud's
 /// units). Filled by the orchestration from DenoiseParams / BilateralParams.
 struct StageParams {
-  float radius = 0.f;  ///< ball radius r
-  int grid = 4;        ///< G
-  int search = 1;      ///< candidate block half-width in cells
+  float radius = 0.f;     ///< ball radius r
+  float cell_edge = 0.f;  ///< octree cell edge the pipeline builds with (>= radius)
+  int grid = 4;           ///< G
+  int search = 1;         ///< candidate block half-width in cells
   DescriptorValue descriptor_value = DescriptorValue::HeightOfV;
   Interpolation interpolation = Interpolation::NormalizedGaussian;
   float rbf_width = 1.f;    ///< kernel width s = rbf_width * 2r/G

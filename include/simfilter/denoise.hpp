@@ -60,6 +60,9 @@ struct DenoiseParams {
                               ///< cylinder, sphere and plate at 0.5% noise; smaller keeps edges)
   int search = 2;             ///< candidate block half-width, in cells (1 = the 27-cell block;
                               ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
+  double cell_scale = 1.2;    ///< octree cell edge, in radii (>= 1): with `search`, the size of
+                              ///< the candidate block (bench/throughput: 1.0 is faster but 1.7%
+                              ///< worse on the 100k cube and cylinder)
   DescriptorValue descriptor_value = DescriptorValue::HeightOfV;  ///< what the nodes sample
   Interpolation interpolation = Interpolation::NormalizedGaussian;  ///< samples -> nodes
   double rbf_width = 1.0;     ///< interpolation kernel width, in grid spacings (2r / grid)

@@ -19,7 +19,7 @@ struct OctreeSortRecord {
 /// code on host and device, so both agree bit for bit.
 struct OctreeGrid {
   float min[3] = {0.f, 0.f, 0.f};  ///< lower corner of the enclosing cube
-  float cell = 1.f;                ///< cell edge h = E / 2^level, >= the requested edge
+  float cell = 1.f;                ///< cell edge h: the requested edge plus a rounding margin
   float inv_cell = 1.f;            ///< 1 / cell, as used in the cell-coordinate computation
   int level = 0;                   ///< 0..21
   std::uint32_t dim = 1;           ///< cells per axis, 2^level
@@ -31,9 +31,11 @@ class Octree {
  public:
   static constexpr std::uint32_t kNone = 0xffffffffu;
 
-  /// Build over n points, choosing the deepest level whose cell edge is >= min_cell_edge
-  /// (the ball radius), on a cube enclosing the finite points' bounding box. Degenerate boxes
-  /// (flat, a line, one point) are handled. threads = 0: use all hardware threads.
+  /// Build over n points with a cell edge of min_cell_edge (the ball radius) plus a margin, at
+  /// the shallowest level whose 2^level cells cover the finite points' bounding box, so the
+  /// edge / radius ratio does not depend on the box (where 2^21 cells of that edge cannot cover
+  /// the box: level 21 and the edge that covers it). Degenerate boxes (flat, a line, one point)
+  /// are handled. threads = 0: use all hardware threads.
   /// The edge must exceed min_cell_edge by a relative margin of 2^(level-20) + 2^-16, so that
   /// float rounding of cell coordinates never puts two points closer than the edge more than
   /// one cell apart. Rebuilding the same object reuses its buffers (MCM rebuilds every step).
