@@ -1,7 +1,13 @@
 // test_pipeline_cli.cpp: the denoise, smooth, bilateral and similarity subcommands end to end.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <pty.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <random>
 #include <simfilter/denoise.hpp>
@@ -37,6 +43,54 @@ std::string write_input(const std::string& dir, std::uint64_t seed) {
   const std::string path = dir + "/in.ply";
   write_cloud(path, c);
   return path;
+}
+
+// Stage names that the denoise run reports to the progress callback, in order.
+const char* const kStages[] = {"radius", "mcm",         "octree",    "normals",
+                               "frames", "descriptors", "similarity"};
+
+TEST(PipelineCli, ProgressIsOneLinePerStageOnAPipeAndOffWithQuiet) {
+  const std::string dir = simfilter_test::temp_dir();
+  const std::string in = write_input(dir, 13);
+  const std::string args = "denoise '" + in + "' -o '" + dir + "/out.ply' --backend reference";
+  std::string log;
+  ASSERT_EQ(simfilter_test::run_cli(args, &log), 0) << log;  // stderr is a pipe here
+  std::size_t at = 0;
+  for (const char* stage : kStages) {  // each stage's line, in run order
+    const std::size_t hit = log.find(std::string(stage) + ": done in ", at);
+    ASSERT_NE(hit, std::string::npos) << stage << "\n" << log;
+    at = hit;
+  }
+  EXPECT_EQ(log.find('\r'), std::string::npos) << "no bar redraws off a terminal";
+  ASSERT_EQ(simfilter_test::run_cli("-q " + args, &log), 0) << log;
+  EXPECT_EQ(log.find("done in"), std::string::npos) << log;
+}
+
+TEST(PipelineCli, ProgressBarOnATerminalShowsStagePercentAndEta) {
+  int master = -1, slave = -1;
+  if (openpty(&master, &slave, nullptr, nullptr, nullptr) != 0) GTEST_SKIP() << "no pty";
+  const std::string tty = ttyname(slave);
+  const std::string dir = simfilter_test::temp_dir();
+  const std::string in = write_input(dir, 17);
+  // stderr (only) on the terminal; the output of the run is read from the pty's master side.
+  const std::string cmd = std::string("'") + SIMFILTER_CLI_PATH + "' denoise '" + in + "' -o '" +
+                          dir + "/out.ply' --backend reference >/dev/null 2>'" + tty + "'";
+  const int status = std::system(cmd.c_str());
+  const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  close(slave);
+  fcntl(master, F_SETFL, fcntl(master, F_GETFL) | O_NONBLOCK);
+  std::string bar;
+  char buf[4096];
+  for (ssize_t got; (got = read(master, buf, sizeof buf)) > 0;) bar.append(buf, buf + got);
+  close(master);
+  ASSERT_EQ(rc, 0) << bar;
+  for (const char* stage : kStages)
+    EXPECT_NE(bar.find("\r\033[K" + std::string(stage)), std::string::npos) << stage << bar;
+  EXPECT_NE(bar.find("%"), std::string::npos) << bar;
+  EXPECT_NE(bar.find(" ETA "), std::string::npos) << bar;
+  char last[64];  // the last stage's closing line, as the CLI pads the stage name
+  std::snprintf(last, sizeof last, "%-20s done in ", "similarity");
+  EXPECT_NE(bar.find(last), std::string::npos) << bar;
 }
 
 TEST(PipelineCli, DenoiseWritesTheCloudAndPrintsTheReport) {

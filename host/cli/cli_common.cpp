@@ -263,6 +263,10 @@ void Progress::update(const std::string& stage, double fraction) {
   if (mode_ == Mode::Off) return;
   std::lock_guard<std::mutex> lock(mu_);
   const auto now = std::chrono::steady_clock::now();
+  if (!started_) {
+    started_ = true;
+    run_start_ = now;
+  }
   if (stage != stage_) {
     end_stage_locked();
     stage_ = stage;
@@ -274,7 +278,8 @@ void Progress::update(const std::string& stage, double fraction) {
   if (now - last_draw_ < std::chrono::milliseconds(100) && fraction < 1.0) return;
   last_draw_ = now;
   const double f = std::min(1.0, std::max(0.0, fraction));
-  const double el = std::chrono::duration<double>(now - stage_start_).count();
+  // The fraction is of the whole run, so the ETA extrapolates the run's elapsed time.
+  const double el = std::chrono::duration<double>(now - run_start_).count();
   char eta[32] = "";
   if (f > 0.01 && f < 1.0) std::snprintf(eta, sizeof eta, " ETA %.0f s", el * (1.0 - f) / f);
   const int width = 30, fill = static_cast<int>(f * width);

@@ -119,7 +119,8 @@ class Progress {
   enum class Mode { Off, Bar, Lines } mode_;
   std::mutex mu_;
   std::string stage_;
-  std::chrono::steady_clock::time_point stage_start_, last_draw_;
+  std::chrono::steady_clock::time_point run_start_, stage_start_, last_draw_;
+  bool started_ = false;
   bool drawn_ = false;
 };
 
