@@ -38,7 +38,7 @@ __kernel void bilateral_step(uint first, uint count, uint base, __global const f
       sf_vec3 d = sf_sub(q, p);
       float dd2 = sf_dot(d, d);
       float dn = sf_dot(n, d);
-      float w = exp(-(dd2 * inv2d)) * exp(-(dn * dn * inv2n));
+      float w = SF_EXP(-(dd2 * inv2d)) * SF_EXP(-(dn * dn * inv2n));
       ws = ws + w;
       acc = acc + w * dn;
     }

@@ -51,7 +51,7 @@ inline sf_sample sf_make_sample(uint lq, sf_vec3 ps, sf_vec3 n, sf_vec3 t1, sf_v
 inline float sf_rbf(float ua, float ub, float wa, float wb, float inv2s2) {
   float da = ua - wa;
   float db = ub - wb;
-  return exp(-((da * da + db * db) * inv2s2));
+  return SF_EXP(-((da * da + db * db) * inv2s2));
 }
 
 /* spacing = 2r / G; node i at -r + (i + 0.5) * spacing along t1 (t2 for j). */

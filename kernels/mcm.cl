@@ -30,6 +30,7 @@ __kernel void ball_weights(uint first, uint count, uint base, __global const flo
   out_w[g] = 1.0f / (float)k;
 }
 
+<<<<<<< HEAD
 /* First half of an MCM step: the ball's centroid offset m and covariance M (both divided by the
  * ball's weight) per point, into mom[j * count + g] for j = 0..8 (m.x, m.y, m.z, M.a00, a01,
  * a02, a11, a12, a22), and iso[g] = 1 where the ball holds fewer than SF_MIN_BALL points (the
@@ -39,6 +40,23 @@ __kernel void mcm_moments(uint first, uint count, uint base, __global const floa
                           __global const float* py, __global const float* pz, SF_TREE_ARGS, float r,
                           int weighted, __global const float* ball_w, __global float* mom,
                           __global uchar* iso, __global uchar* flags) {
+=======
+/* ball_w: the weights of ball_weights, read only when weighted != 0 (any buffer otherwise).
+ * inv_shell > 0: the ball-boundary taper of sf_taper_weight multiplies every member's weight. */
+inline float sf_mcm_weight(float x, float y, float z, sf_vec3 q, float r2, float inv_shell,
+                           int weighted, __global const float *ball_w, uint ls) {
+  float w = 1.0f;
+  if (inv_shell > 0.0f) w = sf_taper_weight(sf_dist2(x, y, z, q.x, q.y, q.z), r2, inv_shell);
+  if (weighted) w = w * ball_w[ls];
+  return w;
+}
+
+__kernel void mcm_step(uint first, uint count, uint base, __global const float *px,
+                       __global const float *py, __global const float *pz, SF_TREE_ARGS, float r,
+                       int weighted, __global const float *ball_w, float inv_shell,
+                       __global float *sx, __global float *sy, __global float *sz,
+                       __global uchar *flags) {
+>>>>>>> 168f88b (Bit-identical backends at the defaults: exp() as sf_exp (shared + - * polynomial) on host and device, so pass 2 starts from identical positions; MCM ball-boundary taper as an option (mcm_taper, default off: costs 5% RMSE); end-to-end agreement tests at the default parameters)
   uint g = get_global_id(0);
   if (g >= count) return;
   const float r2 = r * r; /* as the host computes it */
@@ -57,14 +75,16 @@ __kernel void mcm_moments(uint first, uint count, uint base, __global const floa
   }
   iso[g] = (uchar)0;
   const int cached = k < SF_BALL_CACHE;
+  const int use_w = weighted || inv_shell > 0.0f;
   float wsum = 0.0f;
   sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
   if (cached) { /* the collected members, in canonical order */
     for (uint j = 0; j < k; ++j) {
       uint ls = ball[j];
-      sf_vec3 d = sf_sub(sf_v3(px[ls], py[ls], pz[ls]), p);
-      if (weighted) {
-        float w = ball_w[ls];
+      sf_vec3 q = sf_v3(px[ls], py[ls], pz[ls]);
+      sf_vec3 d = sf_sub(q, p);
+      if (use_w) {
+        float w = sf_mcm_weight(x, y, z, q, r2, inv_shell, weighted, ball_w, ls);
         wsum = wsum + w;
         sum = sf_add(sum, sf_scale(d, w));
       } else {
@@ -77,8 +97,8 @@ __kernel void mcm_moments(uint first, uint count, uint base, __global const floa
         sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
         if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
           sf_vec3 d = sf_sub(q, p);
-          if (weighted) {
-            float w = ball_w[s - base];
+          if (use_w) {
+            float w = sf_mcm_weight(x, y, z, q, r2, inv_shell, weighted, ball_w, s - base);
             wsum = wsum + w;
             sum = sf_add(sum, sf_scale(d, w));
           } else {
@@ -88,15 +108,17 @@ __kernel void mcm_moments(uint first, uint count, uint base, __global const floa
       }
     }
   }
-  float inv = weighted ? 1.0f / wsum : 1.0f / (float)k;
+  float inv = use_w ? 1.0f / wsum : 1.0f / (float)k;
   sf_vec3 m = sf_scale(sum, inv);
   sf_sym3 M = sf_sym3_zero();
   if (cached) {
     for (uint j = 0; j < k; ++j) {
       uint ls = ball[j];
-      sf_vec3 e = sf_sub(sf_sub(sf_v3(px[ls], py[ls], pz[ls]), p), m);
-      if (weighted)
-        M = sf_sym3_add_outer_w(M, e, ball_w[ls]);
+      sf_vec3 q = sf_v3(px[ls], py[ls], pz[ls]);
+      sf_vec3 e = sf_sub(sf_sub(q, p), m);
+      if (use_w)
+        M = sf_sym3_add_outer_w(M, e,
+                                sf_mcm_weight(x, y, z, q, r2, inv_shell, weighted, ball_w, ls));
       else
         M = sf_sym3_add_outer(M, e);
     }
@@ -106,8 +128,9 @@ __kernel void mcm_moments(uint first, uint count, uint base, __global const floa
         sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
         if (sf_dist2(x, y, z, q.x, q.y, q.z) <= r2) {
           sf_vec3 e = sf_sub(sf_sub(q, p), m);
-          if (weighted)
-            M = sf_sym3_add_outer_w(M, e, ball_w[s - base]);
+          if (use_w)
+            M = sf_sym3_add_outer_w(
+                M, e, sf_mcm_weight(x, y, z, q, r2, inv_shell, weighted, ball_w, s - base));
           else
             M = sf_sym3_add_outer(M, e);
         }

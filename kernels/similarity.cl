@@ -93,7 +93,7 @@ __kernel void similarity(uint first, uint count, uint base, __global const float
       for (uint j = 0; j < m; ++j) {
         uint lj = ls + j;
         if (flags[lj] & SF_FLAG_ISOLATED) continue;
-        float w = exp(-(lane[j] * inv_sigma2));
+        float w = SF_EXP(-(lane[j] * inv_sigma2));
         ws = ws + w;
         acc = sf_add(acc, sf_scale(sf_v3(hx[lj], hy[lj], hz[lj]), w));
         ++nc;

@@ -125,6 +125,12 @@ TEST(OpenCLBatches, BatchedStagesGiveTheSameBits) {
   sp.mcm_inverse_density = true;
   expect_same_bits(run(&StageBackend::mcm_step, *whole, mt, sp, in),
                    run(&StageBackend::mcm_step, *floats, mt, sp, in), "mcm inverse density");
+  sp.mcm_taper = 0.05f;  // the ball-boundary taper, with and without inverse density
+  expect_same_bits(run(&StageBackend::mcm_step, *whole, mt, sp, in),
+                   run(&StageBackend::mcm_step, *floats, mt, sp, in), "mcm taper, inverse density");
+  sp.mcm_inverse_density = false;
+  expect_same_bits(run(&StageBackend::mcm_step, *whole, mt, sp, in),
+                   run(&StageBackend::mcm_step, *floats, mt, sp, in), "mcm taper");
   sp = t.sp;
   const Octree& st = t.smooth_tree;
   expect_same_bits(t.normals.ref, run(&StageBackend::normals, *floats, st, sp, t.normals.ref),

@@ -2,9 +2,12 @@
 // the shared orchestration on the OpenCL backend agrees with the reference backend.
 //
 // Criterion (issue 5): |p_opencl - p_reference| <= 1e-4 r for at least 99.9% of the points, and
-// no point beyond 0.05 r. The stages are bit-identical except for exp() rounding (see
-// test_opencl_stages.cpp); MCM's eight iterations can amplify a one-ulp difference only where a
-// point sits on a ball's boundary, so a few points may move further, never by a large amount.
+// no point beyond 0.05 r, at the default parameters (two passes over the 125-cell block) and in
+// the paper's setting (one pass, 27 cells). On PoCL every stage is bit-identical (exp() included:
+// sf_exp of sf_geom.h), so the outputs are too. On a device that rounds differently, the first
+// pass agrees to a few 1e-6 r and a second pass can amplify that where a neighbour sits on an
+// MCM ball's boundary: on fandisk100k with the device's own exp(), 0.14% of the points moved by
+// up to 1e-2 r (bench/RESULTS_opencl.md). DenoiseParams::mcm_taper makes that decision continuous.
 #include <simfilter/cloud.hpp>
 #include <simfilter/denoise.hpp>
 
@@ -25,9 +28,11 @@ simfilter::PointCloud to_cloud(const Cloud& c) {
 }
 
 // Compares two runs' outputs in units of the radius and prints the statistics.
-void compare_outputs(const simfilter::PointCloud& a, const simfilter::PointCloud& b, double r,
-                     const std::string& what) {
-  ASSERT_EQ(a.size(), b.size());
+// Returns the statistics (max, p99.9).
+ErrorStats compare_outputs(const simfilter::PointCloud& a, const simfilter::PointCloud& b, double r,
+                           const std::string& what) {
+  EXPECT_EQ(a.size(), b.size());
+  if (a.size() != b.size()) return {};
   std::vector<double> e;
   for (std::size_t i = 0; i < a.size(); ++i)
     e.push_back(dist3(a.x, a.y, a.z, b.x, b.y, b.z, i) / r);
@@ -38,6 +43,7 @@ void compare_outputs(const simfilter::PointCloud& a, const simfilter::PointCloud
   EXPECT_GE(static_cast<double>(close), kCloseFraction * static_cast<double>(a.size()))
       << what << ": " << a.size() - close << " points beyond " << kClose << " r";
   EXPECT_LE(s.max, kFar) << what;
+  return s;
 }
 
 struct Case {
@@ -72,13 +78,10 @@ class EndToEnd : public ::testing::TestWithParam<std::string> {
   Case c_;
 };
 
-TEST_P(EndToEnd, DenoiseAgrees) {
-  simfilter::PointCloud ref = to_cloud(c_.cloud), ocl = ref;
-  simfilter::DenoiseParams p;
-  // Tolerances were set for one pass over the 27-cell block (the defaults became search 2,
-  // passes 2 from bench/quality; a second pass compounds the float32 differences).
-  p.search = 1;
-  p.passes = 1;
+// Two runs of denoise() at the given parameters, reference then OpenCL, compared.
+void expect_denoise_agrees(const Cloud& cloud, simfilter::DenoiseParams p,
+                           const std::string& what) {
+  simfilter::PointCloud ref = to_cloud(cloud), ocl = ref;
   p.backend = simfilter::Backend::Reference;
   const simfilter::DenoiseReport rr = simfilter::denoise(ref, p);
   p.backend = simfilter::Backend::OpenCL;
@@ -89,15 +92,37 @@ TEST_P(EndToEnd, DenoiseAgrees) {
   EXPECT_FALSE(ro.device.empty());
   EXPECT_EQ(rr.radius, ro.radius);
   EXPECT_EQ(rr.isolated, ro.isolated);
-  // sigma comes from a median of |<V, n>| over bit-identical MCM and normals.
-  EXPECT_EQ(rr.sigma, ro.sigma);
+  EXPECT_EQ(rr.degenerate, ro.degenerate);
+  if (p.passes == 1) {
+    // sigma comes from a median of |<V, n>| over bit-identical MCM and normals.
+    EXPECT_EQ(rr.sigma, ro.sigma);
+  } else {
+    // Later passes start from outputs within kClose r of each other (asserted below), so each
+    // |<V, n>| and hence the median moves by about that much at most, times the sigma scale.
+    EXPECT_NEAR(rr.sigma, ro.sigma, p.sigma_scale * 1.4826 * kClose * rr.radius);
+  }
   // Every kernel stage reports its profiled device time.
   for (const auto& s : ro.stages) {
     if (s.name == "mcm" || s.name == "normals" || s.name == "similarity") {
       EXPECT_GT(s.device_seconds, 0.0) << s.name;
     }
   }
-  compare_outputs(ref, ocl, rr.radius, c_.cloud.name + " denoise");
+  compare_outputs(ref, ocl, rr.radius, what);
+}
+
+// The product's path: every parameter at its default.
+TEST_P(EndToEnd, DenoiseAgreesAtDefaults) {
+  const simfilter::DenoiseParams p;
+  SCOPED_TRACE("search " + std::to_string(p.search) + ", passes " + std::to_string(p.passes));
+  expect_denoise_agrees(c_.cloud, p, c_.cloud.name + " denoise (defaults)");
+}
+
+// One pass over the 27-cell block (the paper's setting): no pass starts from differing inputs.
+TEST_P(EndToEnd, DenoiseAgreesOnePass) {
+  simfilter::DenoiseParams p;
+  p.search = 1;
+  p.passes = 1;
+  expect_denoise_agrees(c_.cloud, p, c_.cloud.name + " denoise (search 1, one pass)");
 }
 
 TEST_P(EndToEnd, SmoothAndBilateralAgree) {

@@ -3,14 +3,15 @@
 //
 // Why the tolerances are what they are: the kernels evaluate the reference's formulas with the
 // same float32 operations in the same order (shared sf_geom.h / sf_morton.h, FP_CONTRACT OFF,
-// correctly rounded / and sqrt), so stages without exp() are expected bit-identical on PoCL.
-// The per-point tolerances below allow for a device whose rounding of / and sqrt differs by
-// one ulp: the error of an eigenvector is then about (matrix rounding) / (eigen-gap), so each
-// point's tolerance comes from the reference's own conditioning, and points whose conditioning
-// makes the result unstable (eigen-gap, orientation-rule margin or frame-gap threshold within
-// rounding) are not compared but counted, and that count must stay small. exp() is the one
-// function OpenCL does not round like the host (the specification allows 3 ulp): it bounds
-// the descriptor, similarity and bilateral tolerances.
+// correctly rounded / and sqrt, and exp() as sf_exp from + - * only), so every stage is
+// expected bit-identical on PoCL. The per-point tolerances below allow for a device whose
+// rounding of / and sqrt differs by one ulp: the error of an eigenvector is then about (matrix
+// rounding) / (eigen-gap), so each point's tolerance comes from the reference's own
+// conditioning, and points whose conditioning makes the result unstable (eigen-gap,
+// orientation-rule margin or frame-gap threshold within rounding) are not compared but counted,
+// and that count must stay small. The descriptor, similarity and bilateral tolerances allow
+// for a device exp() as inexact as OpenCL's own (3 ulp), for devices where ldexp / floor or the
+// polynomial's roundings were to differ.
 #include <cfloat>
 #include <chrono>
 #include <cstdio>
@@ -32,7 +33,8 @@ constexpr double kMaxUnitTolerance = 1e-2;
 // Relative margin of the orientation rule (quadrant deviations) below which a flip can go either
 // way under the descriptor's rounding.
 constexpr double kFlipMargin = 1e-4;
-// exp(): OpenCL allows 3 ulp, the host's expf is within 1 ulp; a weighted mean of values
+// exp(): were a device not to reproduce sf_exp bit for bit, allow the difference that OpenCL's
+// exp (3 ulp) and the host's expf (1 ulp) could have: 4 ulp. A weighted mean of values
 // bounded by H then moves by at most 2 x 4 ulp x H, the final division adds 1 ulp: 16 eps H.
 constexpr double kExpRounding = 16.0 * FLT_EPSILON;
 // Excluded (ill-conditioned) points may be at most this fraction of a cloud. Ambiguous

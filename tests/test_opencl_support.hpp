@@ -213,6 +213,8 @@ inline PipelineTrace trace_pipeline(const Cloud& c, StageBackend& ref, StageBack
   std::iota(b.input_index.begin(), b.input_index.end(), 0u);
   Octree tree;
   for (int it = 0; it < iterations; ++it) {
+    // Odd steps with the ball-boundary taper (DenoiseParams::mcm_taper): both weightings compared.
+    sp.mcm_taper = it % 2 ? 0.05f : 0.f;
     tree.build(b.sx.data(), b.sy.data(), b.sz.data(), b.n, sp.radius, 1);
     b.permute(tree.order());
     StageOutputs s{b, b};
@@ -222,6 +224,7 @@ inline PipelineTrace trace_pipeline(const Cloud& c, StageBackend& ref, StageBack
     b = s.ref;
     t.mcm.push_back(std::move(s));
   }
+  sp.mcm_taper = 0.f;
   tree.build(b.sx.data(), b.sy.data(), b.sz.data(), b.n, sp.radius, 1);
   b.permute(tree.order());
   for (auto* v : {&b.vx, &b.vy, &b.vz, &b.nx, &b.ny, &b.nz, &b.t1x, &b.t1y, &b.t1z, &b.ox, &b.oy,

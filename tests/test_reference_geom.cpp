@@ -2,7 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cfloat>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "common/sf_geom.h"
@@ -158,6 +160,51 @@ TEST(SfGeom, CholeskySolvesSpdSystem) {
   // Not positive definite: reported.
   float bad[4] = {1.f, 2.f, 2.f, 1.f}, rhs[2] = {1.f, 1.f};
   EXPECT_EQ(sf_cholesky_solve(bad, rhs, 2), 0);
+}
+
+// sf_exp (the exp() host and device share) against exp in double: within 2 ulp over the range
+// the filter uses (every float in [-87, 0] stepped by 2^-12, plus a few in (0, 88]), exact at 0,
+// 0 below FLT_MIN, NaN kept.
+TEST(SfGeom, ExpIsWithinTwoUlp) {
+  double worst = 0.0;
+  float worst_x = 0.f;
+  auto check = [&](float x) {
+    const double want = std::exp(static_cast<double>(x));
+    const double ulp = std::ldexp(1.0, std::ilogb(static_cast<float>(want)) - 23);
+    const double err = std::fabs(static_cast<double>(sf_exp(x)) - want) / ulp;
+    if (err > worst) worst = err, worst_x = x;
+  };
+  for (int i = -87 * 4096; i <= 0; ++i) check(static_cast<float>(i) / 4096.f);
+  for (float x : {1e-30f, 1e-7f, 0.25f, 0.5f, 1.f, 10.f, 50.f, 87.9f}) check(x);
+  std::printf("  sf_exp: worst %.3f ulp at x = %.9g\n", worst, worst_x);
+  EXPECT_LE(worst, 2.0) << "at x = " << worst_x;
+  EXPECT_EQ(sf_exp(0.f), 1.f);
+  EXPECT_EQ(sf_exp(-87.5f), 0.f);
+  EXPECT_EQ(sf_exp(-1e30f), 0.f);
+  EXPECT_TRUE(std::isinf(sf_exp(100.f)));
+  EXPECT_TRUE(std::isnan(sf_exp(std::nanf(""))));
+  EXPECT_GE(sf_exp(-86.99f), FLT_MIN);  // no denormal results
+}
+
+// The MCM taper weight: 1 inside (1 - taper) r, linear in d^2 to exactly 0 at r, and off (0) for
+// a zero taper.
+TEST(SfGeom, TaperWeightIsContinuousAndZeroOnTheBoundary) {
+  const float r = 0.3f, r2 = r * r;
+  const float inv = sf_taper_inv_shell(r, 0.1f);
+  ASSERT_GT(inv, 0.f);
+  EXPECT_EQ(sf_taper_weight(r2, r2, inv), 0.f);
+  EXPECT_EQ(sf_taper_weight(0.f, r2, inv), 1.f);
+  const float rin = 0.9f * r;
+  EXPECT_NEAR(sf_taper_weight(rin * rin, r2, inv), 1.f, 1e-5f);
+  const float mid = 0.5f * (rin * rin + r2);
+  EXPECT_NEAR(sf_taper_weight(mid, r2, inv), 0.5f, 1e-5f);
+  float prev = 1.f;  // non-increasing in d^2
+  for (int i = 0; i <= 1000; ++i) {
+    const float w = sf_taper_weight(r2 * static_cast<float>(i) / 1000.f, r2, inv);
+    EXPECT_LE(w, prev) << i;
+    prev = w;
+  }
+  EXPECT_EQ(sf_taper_inv_shell(r, 0.f), 0.f);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // test_reference_stages.cpp: each reference stage on hand-made configurations with known answers.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <functional>
 #include <numeric>
@@ -66,6 +67,36 @@ TEST(ReferenceStages, McmProjectsOnTheRegressionPlaneOfTheBall) {
   EXPECT_NEAR(rig.b.sx[k], 0.f, 1e-7f);
   EXPECT_NEAR(rig.b.sy[k], 0.f, 1e-7f);
   EXPECT_EQ(rig.b.flags[k], 0);
+}
+
+// With the ball-boundary taper a neighbour exactly on the ball's boundary (|q - p| = r) has weight
+// 0: p's projection is bit-identical with q moved just outside. Without the taper q is a full
+// member and p moves differently: the discontinuity the taper removes.
+TEST(ReferenceStages, McmTaperGivesBoundaryNeighboursZeroWeight) {
+  auto centre_after_step = [](float taper, float qx) {
+    Rig rig;
+    rig.sp.radius = 0.25f;
+    rig.sp.mcm_taper = taper;
+    std::vector<float> x, y, z;
+    plane_grid(6, 0.1f, x, y, z);
+    const std::size_t centre = x.size() / 2;
+    const float hc = 0.05f;
+    z[centre] = hc;
+    x.push_back(qx);  // q level with the centre, at distance qx (inside the grid's box)
+    y.push_back(0.f);
+    z.push_back(hc);
+    rig.load(x, y, z);
+    rig.be->mcm_step(rig.tree, rig.sp, rig.b);
+    const std::size_t k = rig.slot(centre);
+    return std::array<float, 3>{rig.b.sx[k], rig.b.sy[k], rig.b.sz[k]};
+  };
+  const float r = 0.25f, outside = std::nextafter(r * 1.0001f, 1.f);
+  EXPECT_EQ(centre_after_step(0.1f, r), centre_after_step(0.1f, outside));
+  EXPECT_NE(centre_after_step(0.f, r), centre_after_step(0.f, outside));
+  // Just inside the boundary q has a small weight: the move is small but not zero.
+  const auto in = centre_after_step(0.1f, 0.249f), out = centre_after_step(0.1f, outside);
+  EXPECT_NE(in, out);
+  EXPECT_LT(std::fabs(in[2] - out[2]), 0.1f * std::fabs(centre_after_step(0.f, r)[2] - out[2]));
 }
 
 TEST(ReferenceStages, IsolatedPointsStayAndAreFlagged) {

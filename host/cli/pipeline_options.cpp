@@ -105,6 +105,10 @@ void add_mcm_options(CLI::App* sub, FilterOptions& o) {
       ->capture_default_str();
   sub->add_flag("--mcm-inverse-density", o.params.mcm_inverse_density,
                 "Weight MCM neighbours by 1 / their own ball count (uneven sampling)");
+  sub->add_option("--mcm-taper", o.params.mcm_taper,
+                  "MCM weights fall to 0 over this outer fraction of the ball radius, so points "
+                  "on the ball's boundary enter the fit continuously (0 = uniform ball)")
+      ->capture_default_str();
 }
 
 void add_descriptor_options(CLI::App* sub, FilterOptions& o) {

@@ -86,6 +86,7 @@ class OpenCLBackend final : public StageBackend {
       }
     }
     const cl_int weighted = p.mcm_inverse_density ? 1 : 0;
+    const float inv_shell = sf_taper_inv_shell(p.radius, p.mcm_taper);
     // Outputs per point: the nine moments (the largest), then positions and flags.
     for (const Batch& bt : plan(tree, hw, sizeof(float), 9 * sizeof(float))) {
       const TreeBuffers tb = tree_for(t, bt);
@@ -99,7 +100,7 @@ class OpenCLBackend final : public StageBackend {
       auto iso = ctx_->buffer<cl_uchar>(bt.count, CL_MEM_READ_WRITE);
       Kernel k = kernel("mcm.cl", "", "mcm_moments");
       Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << weighted << w
-              << mom << iso << fl;
+              << inv_shell << mom << iso << fl;
       launch(k, bt.count);
       Kernel kp = kernel("mcm.cl", "", "mcm_project");
       Args(kp) << bt.count << static_cast<cl_uint>(bt.first - bt.base) << x << y << z << mom << iso

@@ -132,6 +132,7 @@ void validate(const DenoiseParams& p) {
   if (!(p.radius >= 0.0) || !std::isfinite(p.radius)) bad("radius must be >= 0 (0 = automatic)");
   if (p.radius == 0.0 && p.neighbors < 4) bad("neighbors must be >= 4");
   if (p.mcm_iterations < 0 || p.mcm_iterations > 1000) bad("mcm-iterations must be in [0, 1000]");
+  if (!(p.mcm_taper >= 0.0 && p.mcm_taper <= 1.0)) bad("mcm-taper must be in [0, 1]");
   if (p.grid < 2 || p.grid > kMaxGrid) bad("grid must be in [2, " + std::to_string(kMaxGrid) + "]");
   if (!(p.sigma >= 0.0) || !std::isfinite(p.sigma)) bad("sigma must be >= 0 (0 = automatic)");
   if (!(p.sigma_scale > 0.0) || !std::isfinite(p.sigma_scale)) bad("sigma-scale must be > 0");
@@ -200,6 +201,7 @@ StageParams stage_params(const DenoiseParams& p, float radius) {
   sp.rbf_ridge = static_cast<float>(p.rbf_ridge);
   sp.frame_gap = static_cast<float>(p.frame_gap);
   sp.mcm_inverse_density = p.mcm_inverse_density;
+  sp.mcm_taper = static_cast<float>(p.mcm_taper);
   return sp;
 }
 

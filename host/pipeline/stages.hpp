@@ -48,6 +48,7 @@ struct StageParams {
   float rbf_ridge = 0.1f;   ///< RbfSolve: ridge added to the kernel matrix diagonal (unitless)
   float frame_gap = 1e-6f;  ///< degenerate frame if lambda1 - lambda2 < frame_gap (unitless)
   bool mcm_inverse_density = false;  ///< MCM: weight neighbours by 1 / their own ball count
+  float mcm_taper = 0.f;  ///< MCM: ball-boundary taper width, fraction of r (0 = uniform ball)
   /// Resolved orientation: AwayFromCentroid, TowardsViewpoint or InputNormals (never Auto).
   NormalOrientation orientation = NormalOrientation::AwayFromCentroid;
   float orient_point[3] = {0.f, 0.f, 0.f};  ///< centroid or viewpoint, relative to the origin
@@ -100,7 +101,9 @@ class StageBackend {
   /// projected on the regression plane of its ball, p - <p - c, n> n computed as
   /// p + <m, n> n with m the mean offset (see conventions). Fewer than SF_MIN_BALL in the ball:
   /// copied unchanged and SF_FLAG_ISOLATED_MCM set. With p.mcm_inverse_density the centroid and
-  /// covariance weight each neighbour q by 1 / |B(q)| (weights normalised by their sum).
+  /// covariance weight each neighbour q by 1 / |B(q)| (weights normalised by their sum). With
+  /// p.mcm_taper > 0 every member's weight is multiplied by sf_taper_weight(|q - p|^2, r^2,
+  /// sf_taper_inv_shell(r, mcm_taper)) (1 inside (1 - taper) r, 0 at r): weighted sums as above.
   virtual void mcm_step(const Octree& tree, const StageParams& p, Buffers& b) = 0;
 
   /// Normals: reads b.s* (== tree sorted positions), b.in* for InputNormals; writes b.n*.

@@ -25,36 +25,39 @@ void put(std::vector<float>& x, std::vector<float>& y, std::vector<float>& z, st
 }
 
 // Plane fit of a ball around p: mean offset m = sum(w d) / sum(w) with d = q - p, covariance
-// M = sum(w (d - m)(d - m)^T) / sum(w), eigen-decomposition of M. weights == nullptr: w = 1.
+// M = sum(w (d - m)(d - m)^T) / sum(w), eigen-decomposition of M. w[j] weighs member ball[j];
+// w == nullptr: every weight 1 (then sum(w) is the ball count).
 struct PlaneFit {
   sf_vec3 mean;
   sf_eig3 eig;
 };
 
 PlaneFit fit_plane(const Octree& tree, sf_vec3 p, const std::vector<std::uint32_t>& ball,
-                   const float* weights) {
+                   const float* w) {
   const auto& X = tree.sorted_x();
   const auto& Y = tree.sorted_y();
   const auto& Z = tree.sorted_z();
   sf_vec3 sum = sf_v3(0.f, 0.f, 0.f);
   float wsum = 0.f;
-  for (std::uint32_t q : ball) {
+  for (std::size_t j = 0; j < ball.size(); ++j) {
+    const std::uint32_t q = ball[j];
     const sf_vec3 d = sf_sub(sf_v3(X[q], Y[q], Z[q]), p);
-    if (weights) {
-      sum = sf_add(sum, sf_scale(d, weights[q]));
-      wsum = wsum + weights[q];
+    if (w) {
+      sum = sf_add(sum, sf_scale(d, w[j]));
+      wsum = wsum + w[j];
     } else {
       sum = sf_add(sum, d);
     }
   }
-  if (!weights) wsum = static_cast<float>(ball.size());
+  if (!w) wsum = static_cast<float>(ball.size());
   const float inv = 1.0f / wsum;
   PlaneFit f;
   f.mean = sf_scale(sum, inv);
   sf_sym3 m = sf_sym3_zero();
-  for (std::uint32_t q : ball) {
+  for (std::size_t j = 0; j < ball.size(); ++j) {
+    const std::uint32_t q = ball[j];
     const sf_vec3 d = sf_sub(sf_sub(sf_v3(X[q], Y[q], Z[q]), p), f.mean);
-    m = weights ? sf_sym3_add_outer_w(m, d, weights[q]) : sf_sym3_add_outer(m, d);
+    m = w ? sf_sym3_add_outer_w(m, d, w[j]) : sf_sym3_add_outer(m, d);
   }
   f.eig = sf_eig_sym3(sf_sym3_scale(m, inv));
   return f;
@@ -74,15 +77,18 @@ class ReferenceBackend final : public StageBackend {
     const auto& Y = tree.sorted_y();
     const auto& Z = tree.sorted_z();
     std::vector<std::uint32_t> ball;
-    std::vector<float> weights;
-    if (p.mcm_inverse_density) {  // w_q = 1 / |B(q)|, from a first pass over the cloud
-      weights.resize(n);
+    std::vector<float> density, w;
+    if (p.mcm_inverse_density) {  // 1 / |B(q)|, from a first pass over the cloud
+      density.resize(n);
       for (std::size_t k = 0; k < n; ++k) {
         ball.clear();
         tree.ball(X[k], Y[k], Z[k], p.radius, ball);
-        weights[k] = 1.0f / static_cast<float>(ball.size());
+        density[k] = 1.0f / static_cast<float>(ball.size());
       }
     }
+    const float r2 = p.radius * p.radius;
+    const float inv_shell = sf_taper_inv_shell(p.radius, p.mcm_taper);
+    const bool weighted = p.mcm_inverse_density || inv_shell > 0.f;
     for (std::size_t k = 0; k < n; ++k) {
       const sf_vec3 pk = sf_v3(X[k], Y[k], Z[k]);
       ball.clear();
@@ -92,7 +98,17 @@ class ReferenceBackend final : public StageBackend {
         b.flags[k] |= SF_FLAG_ISOLATED_MCM;
         continue;
       }
-      const PlaneFit f = fit_plane(tree, pk, ball, weights.empty() ? nullptr : weights.data());
+      if (weighted) {  // w = taper(|q - p|^2) * density(q), each factor 1 when off
+        w.resize(ball.size());
+        for (std::size_t j = 0; j < ball.size(); ++j) {
+          const std::uint32_t q = ball[j];
+          w[j] = inv_shell > 0.f
+                     ? sf_taper_weight(sf_dist2(pk.x, pk.y, pk.z, X[q], Y[q], Z[q]), r2, inv_shell)
+                     : 1.0f;
+          if (p.mcm_inverse_density) w[j] = w[j] * density[q];
+        }
+      }
+      const PlaneFit f = fit_plane(tree, pk, ball, weighted ? w.data() : nullptr);
       const sf_vec3 nrm = f.eig.vec[0];
       put(b.sx, b.sy, b.sz, k, sf_add(pk, sf_scale(nrm, sf_dot(f.mean, nrm))));
     }

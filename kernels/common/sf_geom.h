@@ -13,7 +13,9 @@
 #endif
 #define SF_SQRT(x) sqrt(x)
 #define SF_FABS(x) fabs(x)
-#define SF_EXP(x) exp(x)
+#define SF_FLOOR(x) floor(x)
+#define SF_LDEXP(x, k) ldexp(x, k)
+#define SF_INF INFINITY
 #else
 #include <math.h>
 #ifndef SF_INLINE
@@ -21,8 +23,34 @@
 #endif
 #define SF_SQRT(x) sqrtf(x)
 #define SF_FABS(x) fabsf(x)
-#define SF_EXP(x) expf(x)
+#define SF_FLOOR(x) floorf(x)
+#define SF_LDEXP(x, k) ldexpf(x, k)
+#define SF_INF HUGE_VALF
 #endif
+
+/* exp(x) from + - * and exact operations only (floor, power-of-two scaling), so that host and
+ * device round it identically: OpenCL's exp() may differ from the host's expf() by up to 3 ulp,
+ * and a filter's second pass amplifies any difference at ball boundaries (bench/RESULTS_opencl.md).
+ * Cody-Waite reduction x = k ln2 + t, |t| <= ln2 / 2 (ln2_hi has 9 significant bits, so k ln2_hi
+ * is exact), then the degree-7 Taylor polynomial of e^t (truncation 5e-9 relative) by Horner:
+ * within 2 ulp of exp. Results below FLT_MIN become 0 (x < -87: no denormals, which some devices
+ * flush), x > 88 gives +inf (the filter only takes exp of x <= 0), NaN stays NaN. */
+SF_INLINE float sf_exp(float x) {
+  if (!(x >= -87.0f)) return x < 0.0f ? 0.0f : x;
+  if (x > 88.0f) return SF_INF;
+  float k = SF_FLOOR(x * 1.44269504f + 0.5f);
+  float t = (x - k * 0.693359375f) - k * -2.12194440e-4f;
+  float p = 1.98412698e-4f; /* 1/7! */
+  p = p * t + 1.38888889e-3f;
+  p = p * t + 8.33333333e-3f;
+  p = p * t + 4.16666667e-2f;
+  p = p * t + 1.66666667e-1f;
+  p = p * t + 0.5f;
+  p = p * t + 1.0f;
+  p = p * t + 1.0f;
+  return SF_LDEXP(p, (int)k);
+}
+#define SF_EXP(x) sf_exp(x)
 
 /* Jacobi sweeps: cyclic Jacobi converges quadratically; 3x3 float matrices are diagonal to
  * rounding after 4 sweeps (their off-diagonal entries underflow to exact zeros after 4-5), 6
@@ -144,6 +172,25 @@ SF_INLINE sf_eig3 sf_eig_sym3(sf_sym3 m) {
     e.vec[k] = sf_v3(o[3 + 3 * k], o[4 + 3 * k], o[5 + 3 * k]);
   }
   return e;
+}
+
+/* Ball-boundary taper of the MCM weights: 1 inside the radius (1 - taper) r, then falling
+ * linearly in d^2 to 0 at r, so that a point crossing the ball's boundary enters with weight 0
+ * and a float-rounding difference in its distance changes the fit continuously, not by a whole
+ * member. inv_shell = 1 / (r^2 - ((1 - taper) r)^2) from sf_taper_inv_shell (host side);
+ * d2 <= r2. */
+SF_INLINE float sf_taper_weight(float d2, float r2, float inv_shell) {
+  float w = (r2 - d2) * inv_shell;
+  return w < 1.0f ? w : 1.0f;
+}
+/* inv_shell of sf_taper_weight for a taper in (0, 1]; 0 (no taper) when taper <= 0 or the shell
+ * is empty in float. */
+SF_INLINE float sf_taper_inv_shell(float r, float taper) {
+  float r2 = r * r;
+  float rin = (1.0f - taper) * r;
+  float shell = r2 - rin * rin;
+  if (!(taper > 0.0f) || !(shell > 0.0f)) return 0.0f;
+  return 1.0f / shell;
 }
 
 /* Unit tangent from the coordinate axis least aligned with n (first axis on ties), projected on
