@@ -139,6 +139,27 @@ TEST(SfGeom, OrientationRuleEvenAndOddGrids) {
   EXPECT_EQ(sf_orientation_flip(h, 3), 0);
 }
 
+// A linear field has equal quadrant variances (a tie that rounding would decide): the quadrant
+// with the larger mean goes first, whichever way the field is seen; so does a field whose
+// variances differ by less than the relative tie margin SF_FLIP_TIE.
+TEST(SfGeom, OrientationRuleBreaksLinearFieldTiesByTheMean) {
+  float d[16];
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 4; ++i) d[SF_NODE(i, j, 4)] = 0.1f * i + 0.2f * j;  // rises along +t1 +t2
+  EXPECT_EQ(sf_orientation_flip(d, 4), 0);
+  sf_rotate180(d, 4);  // seen from the flipped frame: it falls, so the rule flips back
+  EXPECT_EQ(sf_orientation_flip(d, 4), 1);
+  // A variance 5e-6 larger (relative) in the flipped quadrant is a tie: the mean keeps the frame.
+  float e[16];
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 4; ++i) e[SF_NODE(i, j, 4)] = 0.1f * i + 0.2f * j;
+  e[SF_NODE(0, 0, 4)] -= 1e-6f;
+  EXPECT_EQ(sf_orientation_flip(e, 4), 0);
+  // Beyond the margin the variance decides, against the mean.
+  e[SF_NODE(0, 0, 4)] -= 0.05f;
+  EXPECT_EQ(sf_orientation_flip(e, 4), 1);
+}
+
 TEST(SfGeom, CholeskySolvesSpdSystem) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);

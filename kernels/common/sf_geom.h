@@ -212,8 +212,12 @@ SF_INLINE sf_vec3 sf_fallback_tangent(sf_vec3 n) {
  * (t1, t2). The first quadrant is the nodes with i >= G/2 and j >= G/2 (integer division: for odd
  * G that is x >= 0, y >= 0). Under the 180-degree rotation node (i, j) becomes (G-1-i, G-1-j),
  * so the flipped frame's first quadrant is i <= (G-1)/2, j <= (G-1)/2 of the current grid. Flip
- * only if its standard deviation is strictly larger (ties keep the frame). Two-pass population
- * variance, nodes visited j-major, then i, ascending. d points to private memory in OpenCL. */
+ * if its standard deviation is larger. Variances within a relative SF_FLIP_TIE of each other
+ * are a tie that rounding would decide (a linear field, as near an edge, has exactly equal
+ * quadrant variances): there the quadrant with the larger mean goes first, and a tie in both
+ * keeps the frame. Two-pass population variance, nodes visited j-major, then i, ascending.
+ * d points to private memory in OpenCL. */
+#define SF_FLIP_TIE 1e-3f
 SF_INLINE int sf_orientation_flip(const float* d, int g) {
   int h = g / 2;
   int lo = (g - 1) / 2; /* last index of the flipped quadrant */
@@ -239,7 +243,10 @@ SF_INLINE int sf_orientation_flip(const float* d, int g) {
       float t = d[SF_NODE(i, j, g)] - m_flip;
       v_flip = v_flip + t * t;
     }
-  return v_flip > v_keep ? 1 : 0;
+  float tie = SF_FLIP_TIE * (v_flip + v_keep);
+  if (v_flip - v_keep > tie) return 1;
+  if (v_keep - v_flip > tie) return 0;
+  return m_flip > m_keep ? 1 : 0;
 }
 
 /* The descriptor seen from the flipped frame: node (i, j) <-> (G-1-i, G-1-j), in place. */
