@@ -1,11 +1,14 @@
 // bench_opencl.cpp: the whole filter on the OpenCL backend against the reference backend on the
 // same cloud, same machine, same run: per-stage wall and device times and the speed ratio.
 //
-// Usage: bench_opencl [cloud.xyz|cloud.ply ...] (default: a noisy cube of 100k points).
-// Only x y z of ASCII files are read (first three numbers of each vertex line).
+// Usage: bench_opencl [--repeat N] [cloud.xyz|cloud.ply ...] (default: a noisy cube of 100k
+// points). After one OpenCL run that opens the device and compiles the kernels, N reference and
+// N OpenCL runs alternate (a shared, noisy machine drifts alike for both); medians are reported.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <memory>
 #include <random>
@@ -74,30 +77,66 @@ double stage_sum(const simfilter::DenoiseReport& r, bool kernel_stages_only) {
   return t;
 }
 
-void bench(const std::string& name, const simfilter::PointCloud& cloud) {
-  std::printf("%s: %zu points\n", name.c_str(), cloud.size());
-  double w_ref = 0, w_cold = 0, w_warm = 0, c_ref = 0, c_cold = 0, c_warm = 0;
-  const auto rr = run(cloud, simfilter::Backend::Reference, nullptr, &w_ref, &c_ref);
-  print_report("reference", rr, w_ref, c_ref);
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[(v.size() - 1) / 2];
+}
+
+// Index of the run whose wall time is the median.
+std::size_t median_index(const std::vector<double>& wall) {
+  const double m = median_of(wall);
+  for (std::size_t i = 0; i < wall.size(); ++i)
+    if (wall[i] == m) return i;
+  return 0;
+}
+
+void bench(const std::string& name, const simfilter::PointCloud& cloud, int repeat) {
+  std::printf("%s: %zu points, %d interleaved runs per backend\n", name.c_str(), cloud.size(),
+              repeat);
   // The first OpenCL run opens the device and compiles the kernels (PoCL also keeps a binary
-  // cache on disk); the second reuses that context, as a caller keeping it would.
+  // cache on disk); the timed runs reuse that context, as a caller keeping it would.
   const auto context = simfilter::make_compute_context();
+  double w_cold = 0, c_cold = 0;
   const auto rc = run(cloud, simfilter::Backend::OpenCL, context, &w_cold, &c_cold);
-  print_report("opencl(1)", rc, w_cold, c_cold);
-  const auto rw = run(cloud, simfilter::Backend::OpenCL, context, &w_warm, &c_warm);
-  print_report("opencl(2)", rw, w_warm, c_warm);
+  std::vector<double> w_ref, c_ref, w_ocl, c_ocl, k_ref, k_ocl;
+  std::vector<simfilter::DenoiseReport> r_ref, r_ocl;
+  for (int i = 0; i < repeat; ++i) {
+    double w = 0, c = 0;
+    r_ref.push_back(run(cloud, simfilter::Backend::Reference, nullptr, &w, &c));
+    w_ref.push_back(w), c_ref.push_back(c), k_ref.push_back(stage_sum(r_ref.back(), true));
+    r_ocl.push_back(run(cloud, simfilter::Backend::OpenCL, context, &w, &c));
+    w_ocl.push_back(w), c_ocl.push_back(c), k_ocl.push_back(stage_sum(r_ocl.back(), true));
+  }
+  std::printf("  wall s, reference:");
+  for (double v : w_ref) std::printf(" %.3f", v);
+  std::printf("; opencl:");
+  for (double v : w_ocl) std::printf(" %.3f", v);
+  std::printf("; opencl first run (compiles) %.3f\n", w_cold);
+  const std::size_t mr = median_index(w_ref), mo = median_index(w_ocl);
+  print_report("reference", r_ref[mr], w_ref[mr], c_ref[mr]);
+  print_report("opencl", r_ocl[mo], w_ocl[mo], c_ocl[mo]);
+  (void)rc;
   std::printf(
-      "  speed ratio reference / opencl (wall): whole run %.2f (first run %.2f), kernel "
-      "stages %.2f; cpu-time ratio %.2f\n\n",
-      w_ref / w_warm, w_ref / w_cold, stage_sum(rr, true) / stage_sum(rw, true), c_ref / c_warm);
+      "  speed ratio reference / opencl, medians: wall %.2f, kernel stages %.2f, cpu time %.2f\n\n",
+      median_of(w_ref) / median_of(w_ocl), median_of(k_ref) / median_of(k_ocl),
+      median_of(c_ref) / median_of(c_ocl));
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
-    if (argc < 2) bench("noisy cube (seed 1)", noisy_cube(100000, 1));
-    for (int i = 1; i < argc; ++i) bench(argv[i], simfilter::read_cloud(argv[i]));
+    int repeat = 3;
+    std::vector<std::string> files;
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      if (a == "--repeat" && i + 1 < argc)
+        repeat = std::max(1, std::atoi(argv[++i]));
+      else
+        files.push_back(a);
+    }
+    if (files.empty()) bench("noisy cube (seed 1)", noisy_cube(100000, 1), repeat);
+    for (const auto& f : files) bench(f, simfilter::read_cloud(f), repeat);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_opencl: %s\n", e.what());
     return 1;

@@ -13,42 +13,49 @@
 #endif
 #define SF_SQRT(x) sqrt(x)
 #define SF_FABS(x) fabs(x)
-#define SF_FLOOR(x) floor(x)
-#define SF_LDEXP(x, k) ldexp(x, k)
 #define SF_INF INFINITY
+#define SF_AS_FLOAT(i) as_float(i)
 #else
 #include <math.h>
+#include <string.h>
 #ifndef SF_INLINE
 #define SF_INLINE static inline
 #endif
 #define SF_SQRT(x) sqrtf(x)
 #define SF_FABS(x) fabsf(x)
-#define SF_FLOOR(x) floorf(x)
-#define SF_LDEXP(x, k) ldexpf(x, k)
 #define SF_INF HUGE_VALF
+SF_INLINE float sf_as_float(int i) {
+  float f;
+  memcpy(&f, &i, sizeof f);
+  return f;
+}
+#define SF_AS_FLOAT(i) sf_as_float(i)
 #endif
 
-/* exp(x) from + - * and exact operations only (floor, power-of-two scaling), so that host and
- * device round it identically: OpenCL's exp() may differ from the host's expf() by up to 3 ulp,
- * and a filter's second pass amplifies any difference at ball boundaries (bench/RESULTS_opencl.md).
- * Cody-Waite reduction x = k ln2 + t, |t| <= ln2 / 2 (ln2_hi has 9 significant bits, so k ln2_hi
- * is exact), then the degree-7 Taylor polynomial of e^t (truncation 5e-9 relative) by Horner:
- * within 2 ulp of exp. Results below FLT_MIN become 0 (x < -87: no denormals, which some devices
- * flush), x > 88 gives +inf (the filter only takes exp of x <= 0), NaN stays NaN. */
+/* exp(x) from + - * and exact operations only (integer rounding, power-of-two scaling), so that
+ * host and device round it identically: OpenCL's exp() may differ from the host's expf() by up
+ * to 3 ulp, and a filter's second pass amplifies any difference at ball boundaries
+ * (bench/RESULTS_opencl.md). Cody-Waite reduction x = k ln2 + t, |t| <= ln2 / 2 (ln2_hi has 9
+ * significant bits, so k ln2_hi is exact), then the degree-7 Taylor polynomial of e^t
+ * (truncation 5e-9 relative) by Horner: within 2 ulp of exp. Results below FLT_MIN become 0
+ * (x < -87: no denormals, which some devices flush), x > 88 gives +inf (the filter only takes
+ * exp of x <= 0), NaN stays NaN. */
 SF_INLINE float sf_exp(float x) {
-  if (!(x >= -87.0f)) return x < 0.0f ? 0.0f : x;
-  if (x > 88.0f) return SF_INF;
-  float k = SF_FLOOR(x * 1.44269504f + 0.5f);
-  float t = (x - k * 0.693359375f) - k * -2.12194440e-4f;
-  float p = 1.98412698e-4f; /* 1/7! */
-  p = p * t + 1.38888889e-3f;
-  p = p * t + 8.33333333e-3f;
-  p = p * t + 4.16666667e-2f;
-  p = p * t + 1.66666667e-1f;
-  p = p * t + 0.5f;
-  p = p * t + 1.0f;
-  p = p * t + 1.0f;
-  return SF_LDEXP(p, (int)k);
+  float xc = x >= -87.0f ? x : -87.0f; /* clamped (NaN too) so that the conversion is defined; */
+  xc = xc > 88.0f ? 88.0f : xc;        /* selects, not branches: vectorises on a device */
+  float y = xc * 1.44269504f + 0.5f;
+  int ki = (int)y; /* truncation; floor for y < 0 below */
+  ki = (float)ki > y ? ki - 1 : ki;
+  float k = (float)ki;
+  float t = (xc - k * 0.693359375f) - k * -2.12194440e-4f;
+  float t2 = t * t; /* Estrin's scheme: a shorter dependency chain than Horner */
+  float p01 = 1.0f + t;
+  float p23 = 0.5f + t * 1.66666667e-1f;
+  float p45 = 4.16666667e-2f + t * 8.33333333e-3f;
+  float p67 = 1.38888889e-3f + t * 1.98412698e-4f;
+  float p = (p01 + t2 * p23) + (t2 * t2) * (p45 + t2 * p67);
+  float e = p * SF_AS_FLOAT((ki + 127) << 23); /* 2^k, k in [-126, 127]: a normal float */
+  return x >= -87.0f ? (x > 88.0f ? SF_INF : e) : (x < 0.0f ? 0.0f : x);
 }
 #define SF_EXP(x) sf_exp(x)
 
