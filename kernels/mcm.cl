@@ -30,33 +30,26 @@ __kernel void ball_weights(uint first, uint count, uint base, __global const flo
   out_w[g] = 1.0f / (float)k;
 }
 
-<<<<<<< HEAD
-/* First half of an MCM step: the ball's centroid offset m and covariance M (both divided by the
- * ball's weight) per point, into mom[j * count + g] for j = 0..8 (m.x, m.y, m.z, M.a00, a01,
- * a02, a11, a12, a22), and iso[g] = 1 where the ball holds fewer than SF_MIN_BALL points (the
- * point is then not moved and flagged). ball_w: the weights of ball_weights, read only when
- * weighted != 0 (any buffer otherwise). */
-__kernel void mcm_moments(uint first, uint count, uint base, __global const float* px,
-                          __global const float* py, __global const float* pz, SF_TREE_ARGS, float r,
-                          int weighted, __global const float* ball_w, __global float* mom,
-                          __global uchar* iso, __global uchar* flags) {
-=======
-/* ball_w: the weights of ball_weights, read only when weighted != 0 (any buffer otherwise).
- * inv_shell > 0: the ball-boundary taper of sf_taper_weight multiplies every member's weight. */
+/* The weight of member q in p's MCM sums: the ball-boundary taper (sf_taper_weight, when
+ * inv_shell > 0) times the inverse-density weight ball_w (when weighted != 0), 1 without both. */
 inline float sf_mcm_weight(float x, float y, float z, sf_vec3 q, float r2, float inv_shell,
-                           int weighted, __global const float *ball_w, uint ls) {
+                           int weighted, __global const float* ball_w, uint ls) {
   float w = 1.0f;
   if (inv_shell > 0.0f) w = sf_taper_weight(sf_dist2(x, y, z, q.x, q.y, q.z), r2, inv_shell);
   if (weighted) w = w * ball_w[ls];
   return w;
 }
 
-__kernel void mcm_step(uint first, uint count, uint base, __global const float *px,
-                       __global const float *py, __global const float *pz, SF_TREE_ARGS, float r,
-                       int weighted, __global const float *ball_w, float inv_shell,
-                       __global float *sx, __global float *sy, __global float *sz,
-                       __global uchar *flags) {
->>>>>>> 168f88b (Bit-identical backends at the defaults: exp() as sf_exp (shared + - * polynomial) on host and device, so pass 2 starts from identical positions; MCM ball-boundary taper as an option (mcm_taper, default off: costs 5% RMSE); end-to-end agreement tests at the default parameters)
+/* First half of an MCM step: the ball's centroid offset m and covariance M (both divided by the
+ * ball's weight) per point, into mom[j * count + g] for j = 0..8 (m.x, m.y, m.z, M.a00, a01,
+ * a02, a11, a12, a22), and iso[g] = 1 where the ball holds fewer than SF_MIN_BALL points (the
+ * point is then not moved and flagged). ball_w: the weights of ball_weights, read only when
+ * weighted != 0 (any buffer otherwise); inv_shell > 0: the ball-boundary taper multiplies every
+ * member's weight (sf_mcm_weight). */
+__kernel void mcm_moments(uint first, uint count, uint base, __global const float* px,
+                          __global const float* py, __global const float* pz, SF_TREE_ARGS, float r,
+                          int weighted, __global const float* ball_w, float inv_shell,
+                          __global float* mom, __global uchar* iso, __global uchar* flags) {
   uint g = get_global_id(0);
   if (g >= count) return;
   const float r2 = r * r; /* as the host computes it */
