@@ -72,11 +72,11 @@ struct DenoiseParams {
   double frame_gap = 1e-6;    ///< frame degenerate if the normal-covariance eigen-gap is below
                               ///< this (unitless: normals are unit vectors)
   bool mcm_inverse_density = false;  ///< MCM weights 1 / (neighbour's ball count), as CGAL
-  double mcm_taper = 0.0;     ///< MCM weights fall linearly in d^2 from 1 at (1 - mcm_taper) r
-                              ///< to 0 at r (fraction of r, 0..1; 0 = uniform ball, the paper):
-                              ///< boundary points then enter the fit continuously, so rounding
-                              ///< cannot flip a whole member (bench/RESULTS_opencl.md: 0.05
-                              ///< costs the cube and cylinder 5-6% RMSE, hence off)
+  double mcm_taper = 0.0;  ///< MCM weights fall linearly in d^2 from 1 at (1 - mcm_taper) r
+                           ///< to 0 at r (fraction of r, 0..1; 0 = uniform ball, the paper):
+                           ///< boundary points then enter the fit continuously, so rounding
+                           ///< cannot flip a whole member (bench/RESULTS_opencl.md: 0.05
+                           ///< costs the cube and cylinder 5-6% RMSE, hence off)
   NormalOrientation orientation = NormalOrientation::Auto;  ///< sign convention of normals
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
   int passes = 2;             ///< whole-filter passes (>1: sigma re-estimated each pass;
