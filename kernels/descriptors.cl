@@ -145,6 +145,28 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
       uint ball[SF_BALL_CACHE];
       uint nb = sf_ball_collect(ps.x, ps.y, ps.z, &cl, sx, sy, sz, base, r2, 0, 0, ball);
       if (nb < SF_BALL_CACHE) { /* the collected members, in canonical order */
+#if GRID == 4
+        /* All 16 nodes at once, node k = SF_NODE(i, j) in lane k: each lane's sums are the
+         * scalar ones in the same order, sf_exp16 is sf_exp lane by lane. */
+        const float16 wa = (float16)(node[0], node[1], node[2], node[3], node[0], node[1],
+                                     node[2], node[3], node[0], node[1], node[2], node[3],
+                                     node[0], node[1], node[2], node[3]);
+        const float16 wb = (float16)(node[0], node[0], node[0], node[0], node[1], node[1],
+                                     node[1], node[1], node[2], node[2], node[2], node[2],
+                                     node[3], node[3], node[3], node[3]);
+        float16 sw16 = (float16)(0.0f), swh16 = (float16)(0.0f);
+        for (uint q = 0; q < nb; ++q) {
+          sf_sample smp =
+              sf_make_sample(ball[q], ps, n, t1, t2, value, sx, sy, sz, vx, vy, vz, px, py, pz);
+          float16 da = (float16)(smp.a) - wa;
+          float16 db = (float16)(smp.b) - wb;
+          float16 w = sf_exp16(-((da * da + db * db) * inv2s2));
+          sw16 = sw16 + w;
+          swh16 = swh16 + w * smp.h;
+        }
+        vstore16(sw16, 0, sw);
+        vstore16(swh16, 0, swh);
+#else
         for (uint q = 0; q < nb; ++q) {
           sf_sample smp =
               sf_make_sample(ball[q], ps, n, t1, t2, value, sx, sy, sz, vx, vy, vz, px, py, pz);
@@ -156,6 +178,7 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
               swh[k] = swh[k] + w * smp.h;
             }
         }
+#endif
       } else {
         SF_FOR_CELL_LIST(cl, s0, s1) {
           for (uint s = s0; s < s1; ++s) {

@@ -1,33 +1,35 @@
 /* frames.cl: first principal direction t1 from the covariance of the neighbours' normals
  * (ALGORITHM.md section 3); t2 = n x t1 is implied. */
 #pragma OPENCL FP_CONTRACT OFF
-#include "common/sf_morton.h"
-#include "common/sf_geom.h"
 #include "common/sf_block.h"
+#include "common/sf_geom.h"
+#include "common/sf_morton.h"
 
 #ifndef WG_SIZE
 #define WG_SIZE 64
 #endif
 
-/* Normals and flags are read at s - base (window), t1 and the output flags at i - first. */
-__kernel void frames(uint first, uint count, uint base, __global const float *px,
-                     __global const float *py, __global const float *pz, SF_TREE_ARGS, float r, float frame_gap, __global const float *nx, __global const float *ny,
-                     __global const float *nz, __global const uchar *flags_in,
-                     __global float *t1x, __global float *t1y, __global float *t1z,
-                     __global uchar *flags_out) {
+/* First half: the covariance of each point's neighbour normals into m (sf_store_sym3, stride >=
+ * count, a multiple of 16; work-items count .. stride - 1 write the zero padding). Normals and
+ * flags are read at s - base (window). Isolated points store zero. */
+__kernel void frames_moments(uint first, uint count, uint stride, uint base,
+                             __global const float* px, __global const float* py,
+                             __global const float* pz, SF_TREE_ARGS, float r,
+                             __global const float* nx, __global const float* ny,
+                             __global const float* nz, __global const uchar* flags_in,
+                             __global float* mom) {
   uint g = get_global_id(0);
-  if (g >= count) return;
+  if (g >= stride) return;
+  if (g >= count) {
+    sf_store_sym3(mom, stride, g, sf_sym3_zero());
+    return;
+  }
   const float r2 = r * r; /* as the host computes it */
   uint i = first + g;
   uint li = i - base;
   sf_vec3 n = sf_v3(nx[li], ny[li], nz[li]);
-  uchar f = flags_in[li];
-  if (f & SF_FLAG_ISOLATED) {
-    sf_vec3 t = sf_fallback_tangent(n);
-    t1x[g] = t.x;
-    t1y[g] = t.y;
-    t1z[g] = t.z;
-    flags_out[g] = f;
+  if (flags_in[li] & SF_FLAG_ISOLATED) {
+    sf_store_sym3(mom, stride, g, sf_sym3_zero());
     return;
   }
   sf_vec3 p = sf_v3(px[li], py[li], pz[li]);
@@ -75,19 +77,41 @@ __kernel void frames(uint first, uint count, uint base, __global const float *px
       }
     }
   }
-  C = sf_sym3_scale(C, inv);
-  sf_eig3 eg = sf_eig_sym3(C);
-  sf_vec3 e1 = eg.vec[2];
-  sf_vec3 proj = sf_sub(e1, sf_scale(n, sf_dot(e1, n)));
-  sf_vec3 t;
-  if (eg.val[2] - eg.val[1] < frame_gap || sf_norm(proj) < 1e-3f) {
-    t = sf_fallback_tangent(n);
-    f = (uchar)(f | SF_FLAG_DEGENERATE);
-  } else {
-    t = sf_normalize(proj);
+  sf_store_sym3(mom, stride, g, sf_sym3_scale(C, inv));
+}
+
+/* Second half, 16 points per work-item (eigen solves on float16 lanes): t1 from the largest
+ * eigenvector, or the fallback tangent (isolated, or degenerate: flagged). Normals and input
+ * flags at nx[off + g] (off = first - base), t1 and the output flags at g. */
+__kernel void frames_finish(uint count, uint stride, uint off, float frame_gap,
+                            __global const float* nx, __global const float* ny,
+                            __global const float* nz, __global const uchar* flags_in,
+                            __global const float* mom, __global float* t1x, __global float* t1y,
+                            __global float* t1z, __global uchar* flags_out) {
+  uint i0 = get_global_id(0) * 16u;
+  if (i0 >= count) return;
+  sf_eig3 e[16];
+  sf_eig16(mom, stride, i0, e);
+  for (uint l = 0; l < 16u && i0 + l < count; ++l) {
+    uint g = i0 + l;
+    sf_vec3 n = sf_v3(nx[off + g], ny[off + g], nz[off + g]);
+    uchar f = flags_in[off + g];
+    sf_vec3 t;
+    if (f & SF_FLAG_ISOLATED) {
+      t = sf_fallback_tangent(n);
+    } else {
+      sf_vec3 e1 = e[l].vec[2];
+      sf_vec3 proj = sf_sub(e1, sf_scale(n, sf_dot(e1, n)));
+      if (e[l].val[2] - e[l].val[1] < frame_gap || sf_norm(proj) < 1e-3f) {
+        t = sf_fallback_tangent(n);
+        f = (uchar)(f | SF_FLAG_DEGENERATE);
+      } else {
+        t = sf_normalize(proj);
+      }
+    }
+    t1x[g] = t.x;
+    t1y[g] = t.y;
+    t1z[g] = t.z;
+    flags_out[g] = f;
   }
-  t1x[g] = t.x;
-  t1y[g] = t.y;
-  t1z[g] = t.z;
-  flags_out[g] = f;
 }

@@ -88,12 +88,13 @@ __kernel void similarity(uint first, uint count, uint base, __global const float
         float8 e = (float8)(P[k]) - vload8(0, desc_t + (size_t)k * stride + ls);
         d2 = d2 + e * e;
       }
-      vstore8(d2 * inv_nodes, 0, lane);
+      /* the weights of the chunk's lanes at once (sf_exp8: sf_exp lane by lane) */
+      vstore8(sf_exp8(-((d2 * inv_nodes) * inv_sigma2)), 0, lane);
       uint m = min((uint)SF_CHUNK, s1 - s);
       for (uint j = 0; j < m; ++j) {
         uint lj = ls + j;
         if (flags[lj] & SF_FLAG_ISOLATED) continue;
-        float w = SF_EXP(-(lane[j] * inv_sigma2));
+        float w = lane[j];
         ws = ws + w;
         acc = sf_add(acc, sf_scale(sf_v3(hx[lj], hy[lj], hz[lj]), w));
         ++nc;

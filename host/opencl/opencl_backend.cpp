@@ -25,9 +25,11 @@ struct TreeBuffers {
   Buffer<cl_uint> start, count;
   cl_uint cells = 0;
   Buffer<cl_uint> nbr;  // 27 neighbour cell indices per cell (cell_nbr of sf_block.h)
+  Buffer<cl_uint> dir;  // first cell of each coarse cell (cell_dir of sf_block.h)
+  cl_uint dir_shift = 0, dir_cells = 0;
 };
 
-// Sets kernel arguments in order; the tree expands to its ten SF_TREE_ARGS.
+// Sets kernel arguments in order; the tree expands to its thirteen SF_TREE_ARGS.
 class Args {
  public:
   explicit Args(Kernel& k) : k_(k) {}
@@ -38,7 +40,8 @@ class Args {
   }
   Args& operator<<(const TreeBuffers& t) {
     *this << t.grid.min[0] << t.grid.min[1] << t.grid.min[2] << t.grid.inv_cell
-          << static_cast<cl_uint>(t.grid.dim) << t.keys << t.start << t.count << t.cells << t.nbr;
+          << static_cast<cl_uint>(t.grid.dim) << t.keys << t.start << t.count << t.cells << t.nbr
+          << t.dir << t.dir_shift << t.dir_cells;
     return *this;
   }
 
@@ -124,7 +127,8 @@ class OpenCLBackend final : public StageBackend {
     const bool input = mode == 2;
     if (input && (b.inx.size() < n || b.iny.size() < n || b.inz.size() < n))
       throw ComputeError("normals: input-normal orientation without input normals");
-    for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
+    // Outputs per point: six covariance entries (padded to 16 points), then the normal.
+    for (const Batch& bt : plan(tree, hw, sizeof(float), 7 * sizeof(float))) {
       const TreeBuffers tb = tree_for(t, bt);
       auto x = window(tree, tree.sorted_x(), bt), y = window(tree, tree.sorted_y(), bt),
            z = window(tree, tree.sorted_z(), bt);
@@ -133,11 +137,19 @@ class OpenCLBackend final : public StageBackend {
       auto inz = input ? batch_in(b.inz, bt) : ctx_->buffer<float>(1);
       auto nx = out<float>(bt), ny = out<float>(bt), nz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
-      Kernel k = kernel("normals.cl", "", "normals");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << mode
-              << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny << inz
-              << nx << ny << nz << fl;
-      launch(k, bt.count);
+      // Two kernels, as MCM: the ball covariances, then 16 eigen solves per work-item.
+      const cl_uint stride = (bt.count + 15u) / 16u * 16u;
+      auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
+      auto ok = ctx_->buffer<cl_uchar>(stride, CL_MEM_READ_WRITE);
+      Kernel k = kernel("normals.cl", "", "normals_moments");
+      Args(k) << bt.first << bt.count << stride << bt.base << x << y << z << tb << p.radius << mom
+              << ok << fl;
+      launch(k, stride);
+      Kernel kf = kernel("normals.cl", "", "normals_finish");
+      Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << x << y << z
+               << mode << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny
+               << inz << mom << ok << nx << ny << nz;
+      launch(kf, stride / 16u);
       fetch(nx, b.nx.data() + bt.first, bt.count);
       fetch(ny, b.ny.data() + bt.first, bt.count);
       fetch(nz, b.nz.data() + bt.first, bt.count);
@@ -152,7 +164,8 @@ class OpenCLBackend final : public StageBackend {
     const int hw = tree.halfwidth_for(p.radius);
     // Flags are read for neighbours and written for the batch: keep the input intact.
     const std::vector<std::uint8_t> flags_in = b.flags;
-    for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
+    // Outputs per point: six covariance entries (padded to 16 points), then t1 and flags.
+    for (const Batch& bt : plan(tree, hw, sizeof(float), 7 * sizeof(float))) {
       const TreeBuffers tb = tree_for(t, bt);
       auto x = window(tree, tree.sorted_x(), bt), y = window(tree, tree.sorted_y(), bt),
            z = window(tree, tree.sorted_z(), bt);
@@ -160,10 +173,16 @@ class OpenCLBackend final : public StageBackend {
       auto fin = window(tree, flags_in, bt);
       auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
       auto fout = out<std::uint8_t>(bt);
-      Kernel k = kernel("frames.cl", "", "frames");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << p.frame_gap
-              << nx << ny << nz << fin << tx << ty << tz << fout;
-      launch(k, bt.count);
+      const cl_uint stride = (bt.count + 15u) / 16u * 16u;
+      auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
+      Kernel k = kernel("frames.cl", "", "frames_moments");
+      Args(k) << bt.first << bt.count << stride << bt.base << x << y << z << tb << p.radius << nx
+              << ny << nz << fin << mom;
+      launch(k, stride);
+      Kernel kf = kernel("frames.cl", "", "frames_finish");
+      Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << p.frame_gap
+               << nx << ny << nz << fin << mom << tx << ty << tz << fout;
+      launch(kf, stride / 16u);
       fetch(tx, b.t1x.data() + bt.first, bt.count);
       fetch(ty, b.t1y.data() + bt.first, bt.count);
       fetch(tz, b.t1z.data() + bt.first, bt.count);
@@ -321,7 +340,29 @@ class OpenCLBackend final : public StageBackend {
     t.start = ctx_->upload(tree.cell_start());
     t.count = ctx_->upload(tree.cell_count());
     t.nbr = ctx_->upload(neighbour_cells(tree));
+    std::vector<cl_uint> dir;
+    coarse_directory(tree, dir, t.dir_shift);
+    t.dir_cells = static_cast<cl_uint>(dir.size() - 1);
+    t.dir = ctx_->upload(dir);
     return t;
+  }
+
+  // The kernels' cell directory: the deepest coarser level with at most about two entries per
+  // non-empty cell (as the host octree's own), and for each of its cells the index of the first
+  // cell-table entry at or after it, plus the table's end.
+  static void coarse_directory(const Octree& tree, std::vector<cl_uint>& dir, cl_uint& shift) {
+    const auto& keys = tree.cell_keys();
+    const int level = tree.grid().level;
+    int coarse = level;
+    while (coarse > 0 && (std::size_t{1} << (3 * coarse)) > 2 * keys.size() + 64) --coarse;
+    shift = static_cast<cl_uint>(3 * (level - coarse));
+    const std::size_t n = std::size_t{1} << (3 * coarse);
+    dir.resize(n + 1);
+    std::size_t ci = 0;
+    for (std::size_t c = 0; c <= n; ++c) {
+      while (ci < keys.size() && (keys[ci] >> shift) < c) ++ci;
+      dir[c] = static_cast<cl_uint>(ci);
+    }
   }
 
   // For each cell, the cell-table index of the 27 cells around it (dz, dy, dx in -1..1, x

@@ -12,19 +12,26 @@
 /* The grid and cell table as kernel arguments see them. cell_nbr: 27 entries per cell c, the
  * cell-table index (or SF_NO_CELL) of the cell at offset (dx, dy, dz) in [-1, 1]^3 from c, at
  * c * 27 + (dz + 1) * 9 + (dy + 1) * 3 + (dx + 1): the host's exact lookups, so that a block
- * walk needs one search per point (its home cell) instead of one per cell. */
+ * walk needs one search per point (its home cell) instead of one per cell. cell_dir: for each of
+ * the dir_cells cells of a coarser level (key >> dir_shift), the first cell-table index inside
+ * it (dir_cells + 1 entries), so that a search covers a few entries, not the whole table. */
 #define SF_TREE_ARGS                                                                        \
   float grid_min_x, float grid_min_y, float grid_min_z, float grid_inv_cell, uint grid_dim, \
       __global const ulong *cell_key, __global const uint *cell_start,                      \
-      __global const uint *cell_count, uint num_cells, __global const uint *cell_nbr
+      __global const uint *cell_count, uint num_cells, __global const uint *cell_nbr,       \
+      __global const uint *cell_dir, uint dir_shift, uint dir_cells
 #define SF_TREE_PASS                                                                             \
   grid_min_x, grid_min_y, grid_min_z, grid_inv_cell, grid_dim, cell_key, cell_start, cell_count, \
-      num_cells, cell_nbr
+      num_cells, cell_nbr, cell_dir, dir_shift, dir_cells
 
 /* Index of key in the ascending cell table, or SF_NO_CELL (an exact match, so any search gives
- * the host's answer). */
-inline uint sf_find_cell(__global const ulong* keys, uint n, ulong key) {
-  uint lo = 0, hi = n;
+ * the host's answer): a binary search inside the key's coarse cell of the directory. */
+inline uint sf_find_cell(__global const ulong* keys, __global const uint* dir, uint shift,
+                         uint dir_n, ulong key) {
+  ulong c = key >> shift;
+  if (c >= (ulong)dir_n) return SF_NO_CELL;
+  uint lo = dir[c], hi = dir[c + 1];
+  const uint end = hi;
   while (lo < hi) {
     uint mid = lo + (hi - lo) / 2u;
     if (keys[mid] < key)
@@ -32,7 +39,7 @@ inline uint sf_find_cell(__global const ulong* keys, uint n, ulong key) {
     else
       hi = mid;
   }
-  return (lo < n && keys[lo] == key) ? lo : SF_NO_CELL;
+  return (lo < end && keys[lo] == key) ? lo : SF_NO_CELL;
 }
 
 /* Clamped block bounds around the cell of (x, y, z), half-width w. */
@@ -83,30 +90,31 @@ inline sf_block sf_ball_box(float x, float y, float z, float r, float gx, float 
 /* Cell-table index of cell (cx, cy, cz) of a block whose home cell has index home: from the
  * neighbour table within one cell of home, else by search (wider blocks, or no home cell). */
 inline uint sf_block_cell(uint home, int cx, int cy, int cz, sf_block b,
-                          __global const uint *cell_nbr, __global const ulong *cell_key,
-                          uint num_cells) {
+                          __global const uint* cell_nbr, __global const ulong* cell_key,
+                          __global const uint* cell_dir, uint dir_shift, uint dir_cells) {
   int dx = cx - b.hx, dy = cy - b.hy, dz = cz - b.hz;
   if (home != SF_NO_CELL && dx >= -1 && dx <= 1 && dy >= -1 && dy <= 1 && dz >= -1 && dz <= 1)
     return cell_nbr[(size_t)home * 27u + (uint)((dz + 1) * 9 + (dy + 1) * 3 + (dx + 1))];
-  return sf_find_cell(cell_key, num_cells, sf_morton_encode((uint)cx, (uint)cy, (uint)cz));
+  return sf_find_cell(cell_key, cell_dir, dir_shift, dir_cells,
+                      sf_morton_encode((uint)cx, (uint)cy, (uint)cz));
 }
 
 /* for (each non-empty cell of the block, dz outermost, then dy, then dx, ascending) with the
  * slot range [S0, S1) of the cell: SF_FOR_CELLS(blk, s0, s1) { for (s = s0; s < s1; ++s) ... }
- * Needs cell_key, num_cells, cell_start, cell_count and cell_nbr in scope. */
-#define SF_FOR_CELLS(BLK, S0, S1)                                                             \
-  for (uint sf_home = sf_find_cell(cell_key, num_cells,                                       \
-                                   sf_morton_encode((uint)(BLK).hx, (uint)(BLK).hy,           \
-                                                    (uint)(BLK).hz)),                         \
-            sf_once = 1u;                                                                     \
-       sf_once; sf_once = 0u)                                                                 \
-    for (int sf_cz = (BLK).z0; sf_cz <= (BLK).z1; ++sf_cz)                                    \
-      for (int sf_cy = (BLK).y0; sf_cy <= (BLK).y1; ++sf_cy)                                  \
-        for (int sf_cx = (BLK).x0; sf_cx <= (BLK).x1; ++sf_cx)                                \
-          for (uint sf_ci = sf_block_cell(sf_home, sf_cx, sf_cy, sf_cz, (BLK), cell_nbr,      \
-                                          cell_key, num_cells),                               \
-                    S0 = sf_ci == SF_NO_CELL ? 0u : cell_start[sf_ci],                        \
-                    S1 = sf_ci == SF_NO_CELL ? 0u : S0 + cell_count[sf_ci];                   \
+ * Needs cell_key, cell_start, cell_count, cell_nbr, cell_dir, dir_shift and dir_cells in scope. */
+#define SF_FOR_CELLS(BLK, S0, S1)                                                                  \
+  for (uint sf_home =                                                                              \
+                sf_find_cell(cell_key, cell_dir, dir_shift, dir_cells,                             \
+                             sf_morton_encode((uint)(BLK).hx, (uint)(BLK).hy, (uint)(BLK).hz)),    \
+            sf_once = 1u;                                                                          \
+       sf_once; sf_once = 0u)                                                                      \
+    for (int sf_cz = (BLK).z0; sf_cz <= (BLK).z1; ++sf_cz)                                         \
+      for (int sf_cy = (BLK).y0; sf_cy <= (BLK).y1; ++sf_cy)                                       \
+        for (int sf_cx = (BLK).x0; sf_cx <= (BLK).x1; ++sf_cx)                                     \
+          for (uint sf_ci = sf_block_cell(sf_home, sf_cx, sf_cy, sf_cz, (BLK), cell_nbr, cell_key, \
+                                          cell_dir, dir_shift, dir_cells),                         \
+                    S0 = sf_ci == SF_NO_CELL ? 0u : cell_start[sf_ci],                             \
+                    S1 = sf_ci == SF_NO_CELL ? 0u : S0 + cell_count[sf_ci];                        \
                S0 < S1; S0 = S1)
 
 /* The slot ranges of the non-empty cells a ball box touches, in canonical order, looked up once
@@ -119,8 +127,8 @@ typedef struct {
 } sf_cells;
 
 inline void sf_ball_cells(float x, float y, float z, float r, SF_TREE_ARGS, sf_cells* c) {
-  sf_block blk = sf_ball_box(x, y, z, r, grid_min_x, grid_min_y, grid_min_z, grid_inv_cell,
-                             grid_dim);
+  sf_block blk =
+      sf_ball_box(x, y, z, r, grid_min_x, grid_min_y, grid_min_z, grid_inv_cell, grid_dim);
   c->n = 0;
   SF_FOR_CELLS(blk, s0, s1) {
     if (c->n < SF_MAX_BALL_CELLS) {
@@ -132,7 +140,7 @@ inline void sf_ball_cells(float x, float y, float z, float r, SF_TREE_ARGS, sf_c
 }
 
 /* for (each cell range of an sf_cells list) { for (s = s0; s < s1; ++s) ... } */
-#define SF_FOR_CELL_LIST(C, S0, S1) \
+#define SF_FOR_CELL_LIST(C, S0, S1)           \
   for (int sf_li = 0; sf_li < (C).n; ++sf_li) \
     for (uint S0 = (C).s0[sf_li], S1 = (C).s1[sf_li]; S0 < S1; S0 = S1)
 
@@ -147,10 +155,9 @@ inline void sf_ball_cells(float x, float y, float z, float r, SF_TREE_ARGS, sf_c
  * k, the full count. isolated_skip != 0 also leaves out points flagged SF_FLAG_ISOLATED. The
  * slot is stored unconditionally and k advances by the test's result, so the loop has no
  * branch on the (mostly false, unpredictable) distance test. */
-inline uint sf_ball_collect(float x, float y, float z, const sf_cells *cl,
-                            __global const float *px, __global const float *py,
-                            __global const float *pz, uint base, float r2, int isolated_skip,
-                            __global const uchar *flags, uint *ball) {
+inline uint sf_ball_collect(float x, float y, float z, const sf_cells* cl, __global const float* px,
+                            __global const float* py, __global const float* pz, uint base, float r2,
+                            int isolated_skip, __global const uchar* flags, uint* ball) {
   uint k = 0;
   SF_FOR_CELL_LIST(*cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
@@ -164,16 +171,16 @@ inline uint sf_ball_collect(float x, float y, float z, const sf_cells *cl,
   return k;
 }
 
-/* PCA of the ball around p (two-pass centred covariance of the offsets q - p): the smallest
- * eigenvector, or ok = 0 when the ball holds fewer than SF_MIN_BALL points. */
-inline sf_vec3 sf_pca_normal(sf_vec3 p, const sf_cells* cl, __global const float* px,
-                             __global const float* py, __global const float* pz, uint base,
-                             float r2, int* ok) {
+/* The ball's covariance around p (two-pass centred covariance of the offsets q - p, divided by
+ * the count), or ok = 0 (and zero) when the ball holds fewer than SF_MIN_BALL points. */
+inline sf_sym3 sf_pca_cov(sf_vec3 p, const sf_cells* cl, __global const float* px,
+                          __global const float* py, __global const float* pz, uint base, float r2,
+                          int* ok) {
   uint ball[SF_BALL_CACHE];
   uint k = sf_ball_collect(p.x, p.y, p.z, cl, px, py, pz, base, r2, 0, 0, ball);
   if (k < SF_MIN_BALL) {
     *ok = 0;
-    return sf_v3(0.0f, 0.0f, 1.0f);
+    return sf_sym3_zero();
   }
   float inv = 1.0f / (float)k;
   sf_vec3 sum = sf_v3(0.0f, 0.0f, 0.0f);
@@ -204,10 +211,47 @@ inline sf_vec3 sf_pca_normal(sf_vec3 p, const sf_cells* cl, __global const float
       }
     }
   }
-  M = sf_sym3_scale(M, inv);
-  sf_eig3 eg = sf_eig_sym3(M);
   *ok = 1;
-  return eg.vec[0];
+  return sf_sym3_scale(M, inv);
+}
+
+/* PCA normal of the ball around p: the smallest eigenvector of sf_pca_cov, or (0, 0, 1) and
+ * ok = 0 when the ball holds fewer than SF_MIN_BALL points. */
+inline sf_vec3 sf_pca_normal(sf_vec3 p, const sf_cells* cl, __global const float* px,
+                             __global const float* py, __global const float* pz, uint base,
+                             float r2, int* ok) {
+  sf_sym3 M = sf_pca_cov(p, cl, px, py, pz, base, r2, ok);
+  if (!*ok) return sf_v3(0.0f, 0.0f, 1.0f);
+  return sf_eig_sym3(M).vec[0];
+}
+
+/* Symmetric matrices stored six planes apart: m[j * stride + i], j = 0..5 for a00, a01, a02,
+ * a11, a12, a22 (stride a multiple of 16, the padding zero). */
+inline void sf_store_sym3(__global float* m, uint stride, uint i, sf_sym3 a) {
+  m[i] = a.a00;
+  m[(size_t)stride + i] = a.a01;
+  m[(size_t)2 * stride + i] = a.a02;
+  m[(size_t)3 * stride + i] = a.a11;
+  m[(size_t)4 * stride + i] = a.a12;
+  m[(size_t)5 * stride + i] = a.a22;
+}
+
+/* The eigen-decompositions of the 16 matrices i0 .. i0 + 15 of sf_store_sym3's layout, solved on
+ * float16 lanes (the scalar operations lane by lane: e[l] is sf_eig_sym3 of matrix i0 + l). */
+inline void sf_eig16(__global const float* m, uint stride, uint i0, sf_eig3* e) {
+  float16 o[12];
+  sf_eig_sym3_raw_f16(
+      vload16(0, m + i0), vload16(0, m + (size_t)stride + i0),
+      vload16(0, m + (size_t)2 * stride + i0), vload16(0, m + (size_t)3 * stride + i0),
+      vload16(0, m + (size_t)4 * stride + i0), vload16(0, m + (size_t)5 * stride + i0), o);
+  float t[12][16];
+  for (int k = 0; k < 12; ++k) vstore16(o[k], 0, t[k]);
+  for (int l = 0; l < 16; ++l) {
+    for (int k = 0; k < 3; ++k) {
+      e[l].val[k] = t[k][l];
+      e[l].vec[k] = sf_v3(t[3 + 3 * k][l], t[4 + 3 * k][l], t[5 + 3 * k][l]);
+    }
+  }
 }
 
 #endif /* __OPENCL_VERSION__ */

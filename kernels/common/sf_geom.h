@@ -59,6 +59,33 @@ SF_INLINE float sf_exp(float x) {
 }
 #define SF_EXP(x) sf_exp(x)
 
+#ifdef __OPENCL_VERSION__
+/* sf_exp on float8 / float16 lanes: the same operations, lane by lane, so each lane is sf_exp's
+ * result bit for bit (keep the three in step). */
+#define SF_EXP_VEC(N)                                                                 \
+  inline float##N sf_exp##N(float##N x) {                                            \
+    float##N xc = x >= -87.0f ? x : (float##N)(-87.0f);                              \
+    xc = xc > 88.0f ? (float##N)(88.0f) : xc;                                        \
+    float##N y = xc * 1.44269504f + 0.5f;                                            \
+    int##N ki = convert_int##N##_rtz(y);                                             \
+    ki = convert_float##N(ki) > y ? ki - 1 : ki;                                     \
+    float##N k = convert_float##N(ki);                                               \
+    float##N t = (xc - k * 0.693359375f) - k * -2.12194440e-4f;                      \
+    float##N t2 = t * t;                                                             \
+    float##N p01 = 1.0f + t;                                                         \
+    float##N p23 = 0.5f + t * 1.66666667e-1f;                                        \
+    float##N p45 = 4.16666667e-2f + t * 8.33333333e-3f;                              \
+    float##N p67 = 1.38888889e-3f + t * 1.98412698e-4f;                              \
+    float##N p = (p01 + t2 * p23) + (t2 * t2) * (p45 + t2 * p67);                    \
+    float##N e = p * as_float##N((ki + 127) << 23);                                  \
+    float##N lo = x < 0.0f ? (float##N)(0.0f) : x;                                   \
+    return x >= -87.0f ? (x > 88.0f ? (float##N)(INFINITY) : e) : lo;                \
+  }
+SF_EXP_VEC(8)
+SF_EXP_VEC(16)
+#undef SF_EXP_VEC
+#endif
+
 /* Jacobi sweeps: cyclic Jacobi converges quadratically; 3x3 float matrices are diagonal to
  * rounding after 4 sweeps (their off-diagonal entries underflow to exact zeros after 4-5), 6
  * leave a margin. Host and device get the same results (see sf_eig_sym3). */
