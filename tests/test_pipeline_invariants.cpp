@@ -9,6 +9,10 @@
 #include <random>
 #include <simfilter/denoise.hpp>
 #include <simfilter/error.hpp>
+#include <simfilter/io.hpp>
+#include <simfilter/octree.hpp>
+
+#include "support/test_support.hpp"
 
 namespace {
 
@@ -360,6 +364,74 @@ TEST(PipelineInvariants, AutoOrientationFollowsInputNormals) {
     }
     EXPECT_EQ(d.find("nx")->bytes, c.find("nx")->bytes);  // the input normals pass through
   }
+}
+
+// Displacements, in units of r, between the MCM smooth base (smooth(), the defaults' 8 steps) of
+// a cloud and that of the same cloud with every coordinate moved by Gaussian noise of 2e-6 r
+// (about the first-pass difference of two backends whose exp() rounds differently), sorted.
+std::vector<double> output_change_under_jitter(const PointCloud& in, double taper, float r,
+                                               std::uint32_t seed) {
+  DenoiseParams p;
+  p.backend = Backend::Reference;
+  p.radius = r;
+  p.mcm_taper = taper;
+  PointCloud a = in, b = in;
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> g(0.f, 2e-6f * r);
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    b.x[i] += g(rng);
+    b.y[i] += g(rng);
+    b.z[i] += g(rng);
+  }
+  smooth(a, p);
+  smooth(b, p);
+  std::vector<double> e;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double dx = a.x[i] - static_cast<double>(b.x[i]),
+                 dy = a.y[i] - static_cast<double>(b.y[i]),
+                 dz = a.z[i] - static_cast<double>(b.z[i]);
+    e.push_back(std::sqrt(dx * dx + dy * dy + dz * dz) / r);
+  }
+  std::sort(e.begin(), e.end());
+  return e;
+}
+
+// The MCM ball-boundary taper (DenoiseParams::mcm_taper) makes MCM continuous in its input: a
+// neighbour on a ball's boundary enters with weight 0, so a rounding-sized jitter moves the
+// smooth base by about as much. Without it, the steps amplify the jitter wherever a neighbour
+// crosses a ball boundary (fandisk's edges). (The frames of noise-free flat parts have a sign
+// that rounding decides, so the whole filter is not continuous there; see RESULTS_opencl.md.)
+TEST(PipelineInvariants, McmTaperKeepsTheSmoothBaseContinuousInTheInput) {
+  const std::string rel = "boulch-pcpnet-shapes/fandisk100k.xyz";
+  if (!simfilter_test::has_data(rel)) {
+    if (simfilter_test::in_ci()) FAIL() << "CI=true but " << rel << " is missing";
+    GTEST_SKIP() << rel << " missing";
+  }
+  const PointCloud full = read_cloud(simfilter_test::data_file(rel));
+  std::vector<double> x, y, z;
+  for (std::size_t i = 0; i < full.size(); i += 5) {  // 20k points keep the test a few seconds
+    x.push_back(full.absolute(i, 0));
+    y.push_back(full.absolute(i, 1));
+    z.push_back(full.absolute(i, 2));
+  }
+  const PointCloud in = make_cloud(x, y, z);
+  const float r = estimate_radius(in.x.data(), in.y.data(), in.z.data(), in.size(), 30);
+  const std::uint32_t seed = 11;
+  const std::vector<double> tapered = output_change_under_jitter(in, 0.05, r, seed);
+  const std::vector<double> uniform = output_change_under_jitter(in, 0.0, r, seed);
+  auto beyond = [](const std::vector<double>& e, double t) {
+    return static_cast<std::size_t>(e.end() - std::upper_bound(e.begin(), e.end(), t));
+  };
+  const std::size_t n = in.size();
+  std::printf(
+      "jitter 2e-6 r: taper 0.05: %zu of %zu beyond 1e-4 r, max %.3g r; uniform ball: "
+      "%zu beyond, max %.3g r\n",
+      beyond(tapered, 1e-4), n, tapered.back(), beyond(uniform, 1e-4), uniform.back());
+  EXPECT_LE(static_cast<double>(beyond(tapered, 1e-4)), 1e-3 * static_cast<double>(n))
+      << "seed " << seed;
+  EXPECT_LE(tapered.back(), 1e-3) << "seed " << seed;
+  EXPECT_GT(beyond(uniform, 1e-4), 10 * std::max<std::size_t>(beyond(tapered, 1e-4), 1))
+      << "seed " << seed << ": the taper should matter on fandisk's edges";
 }
 
 }  // namespace
