@@ -320,7 +320,49 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
   p = reference_params();
   p.sigma = -1.0;
   EXPECT_THROW(denoise(c, p), UsageError);
+  for (double scale : {0.99, 8.5, std::nan("")}) {  // cells smaller than the ball, or absurd
+    p = reference_params();
+    p.cell_scale = scale;
+    EXPECT_THROW(denoise(c, p), UsageError) << "cell_scale " << scale;
+  }
   EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
+}
+
+TEST(PipelineInvariants, CellScaleSetsTheOctreeEdgeNotTheBalls) {
+  // The octree cell edge is cell_scale x r: with search 1 a larger scale widens the candidate
+  // block (more candidates per point), while the balls (MCM alone) do not depend on it beyond
+  // the summation order.
+  std::vector<double> x, y, z;
+  noisy_cube(4000, 0.01, 810, x, y, z);
+  DenoiseParams p = reference_params();
+  p.radius = 0.15;
+  p.search = 1;
+  p.passes = 1;
+  std::uint64_t total[2] = {0, 0};
+  std::vector<PointCloud> smooth;
+  for (int k = 0; k < 2; ++k) {
+    p.cell_scale = k == 0 ? 1.0 : 2.0;
+    PointCloud c = make_cloud(x, y, z);
+    DumpFields dump;
+    dump.candidates = true;
+    const DenoiseReport rep = denoise(c, p, dump);
+    EXPECT_GE(rep.octree_level, 1) << "cell_scale " << p.cell_scale;
+    const Attribute* nc = c.find("candidate_count");
+    ASSERT_NE(nc, nullptr);
+    for (std::size_t i = 0; i < c.size(); ++i) total[k] += static_cast<std::uint64_t>(nc->get(i));
+    PointCloud s = make_cloud(x, y, z);
+    simfilter::smooth(s, p);
+    smooth.push_back(std::move(s));
+  }
+  // Block edge 3 x 2r against 3 x r: about 4x the candidates on a surface (at least 2.5x).
+  EXPECT_GT(static_cast<double>(total[1]), 2.5 * static_cast<double>(total[0]))
+      << total[0] << " vs " << total[1];
+  double worst = 0.0;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    for (int a = 0; a < 3; ++a)
+      worst = std::max(worst, std::fabs(smooth[0].absolute(i, a) - smooth[1].absolute(i, a)));
+  // Same balls, other summation order: float rounding amplified by 8 MCM steps.
+  EXPECT_LT(worst, 1e-4 * p.radius);
 }
 
 TEST(PipelineInvariants, AutoOrientationFollowsInputNormals) {
