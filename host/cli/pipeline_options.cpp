@@ -39,6 +39,12 @@ void FilterOptions::resolve() {
     params.descriptor_value = DescriptorValue::HeightOfGraph;
   else
     throw UsageError("unknown descriptor value '" + descriptor_value + "' (v, graph)");
+  if (base == "mcm")
+    params.base = SmoothBase::Mcm;
+  else if (base == "bilateral")
+    params.base = SmoothBase::Bilateral;
+  else
+    throw UsageError("unknown smooth base '" + base + "' (mcm, bilateral)");
   if (interpolation == "gaussian")
     params.interpolation = Interpolation::NormalizedGaussian;
   else if (interpolation == "rbf")
@@ -113,6 +119,23 @@ void add_mcm_options(CLI::App* sub, FilterOptions& o) {
 
 void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
   add_mcm_options(sub, o);
+  sub->add_option("--mcm-stop", o.params.mcm_stop,
+                  "End MCM when a step moves the points (median) more than this x the step "
+                  "before: shrinkage, no longer noise (0 = always --mcm-iterations steps)")
+      ->capture_default_str();
+  sub->add_option("--sigma-scale-stopped", o.params.sigma_scale_stopped,
+                  "Factor of the automatic similarity width in a pass whose MCM stopped early")
+      ->capture_default_str();
+  sub->add_option("--base", o.base,
+                  "Smooth base: mcm (--mcm-iterations projection steps) or bilateral "
+                  "(--base-iterations bilateral steps)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"mcm", "bilateral"}));
+  sub->add_option("--base-iterations", o.params.base_iterations, "Bilateral base: bilateral steps")
+      ->capture_default_str();
+  sub->add_option("--base-sigma-n-scale", o.params.base_sigma_n_scale,
+                  "Bilateral base: sigma-n = scale x 1.4826 median displacement of one MCM step")
+      ->capture_default_str();
   sub->add_option("--grid", o.params.grid, "Descriptor size G (G x G nodes over [-r, r]^2), 2..8")
       ->capture_default_str();
   sub->add_option("--sigma", o.params.sigma,
@@ -175,6 +198,12 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   s.add("radius", "radius", rep.radius, "(length)");
   s.add("sigma", "sigma", rep.sigma, "(length)");
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(rep.octree_level));
+  if (rep.passes > 0) {
+    s.add("passes", "passes run", static_cast<std::uint64_t>(rep.passes));
+    std::string steps;
+    for (int t : rep.mcm_steps) steps += (steps.empty() ? "" : ",") + std::to_string(t);
+    s.add("mcm_steps", "MCM steps per pass", steps);
+  }
   std::string text;
   JsonWriter j;
   j.begin_array();

@@ -144,6 +144,13 @@ void validate(const DenoiseParams& p) {
   if (!(p.rbf_ridge > 0.0) || !std::isfinite(p.rbf_ridge)) bad("rbf-ridge must be > 0");
   if (!(p.frame_gap >= 0.0) || !std::isfinite(p.frame_gap)) bad("frame-gap must be >= 0");
   if (p.passes < 1 || p.passes > 100) bad("passes must be in [1, 100]");
+  if (!(p.mcm_stop >= 0.0) || !std::isfinite(p.mcm_stop)) bad("mcm-stop must be >= 0 (0 = off)");
+  if (!(p.sigma_scale_stopped > 0.0) || !std::isfinite(p.sigma_scale_stopped))
+    bad("sigma-scale-stopped must be > 0");
+  if (p.base_iterations < 1 || p.base_iterations > 1000)
+    bad("base-iterations must be in [1, 1000]");
+  if (!(p.base_sigma_n_scale > 0.0) || !std::isfinite(p.base_sigma_n_scale))
+    bad("base-sigma-n-scale must be > 0");
   for (double c : p.viewpoint)
     if (!std::isfinite(c)) bad("viewpoint must be finite");
 }
@@ -225,24 +232,139 @@ void load_positions(Buffers& b, const std::vector<float>& x, const std::vector<f
   std::iota(b.input_index.begin(), b.input_index.end(), 0u);
 }
 
-// MCM: T projection steps, the octree rebuilt from the moved points before each; leaves the
-// smooth positions in b.s* and every buffer in the sorted order of the last tree built.
-void run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StageParams& sp,
-             int iterations, int threads, double f0, double f1) {
+// A step smaller than this fraction of the first pass's first step never ends MCM: on the 100k
+// cylinder the curved side's steady shrinkage is 3.5 % of the first step, and those steps still
+// lower the filter's error (bench/quality/RESULTS.md).
+constexpr double kMcmStopFloor = 0.1;
+
+// Median displacement between the positions the tree was built over and b.s*, over the points
+// that had a plane fit.
+double median_step(const Octree& tree, const Buffers& b) {
+  const auto& X = tree.sorted_x();
+  const auto& Y = tree.sorted_y();
+  const auto& Z = tree.sorted_z();
+  std::vector<float> d;
+  d.reserve(b.n);
+  for (std::size_t k = 0; k < b.n; ++k)
+    if (!(b.flags[k] & SF_FLAG_ISOLATED_MCM))
+      d.push_back(std::sqrt(sf_dist2(b.sx[k], b.sy[k], b.sz[k], X[k], Y[k], Z[k])));
+  return median(d);
+}
+
+// MCM: up to T projection steps, the octree rebuilt from the moved points before each; leaves
+// the smooth positions in b.s* and every buffer in the sorted order of the last tree built.
+// Returns the steps kept.
+//
+// Early stop (stop > 0): while MCM removes noise, each step moves the points (median) much
+// less than the one before; once it only shrinks the shape (curvature, thin parts, features
+// smaller than the ball), the steps stop shrinking. When step t moves more than stop x step
+// t-1 (and more than kMcmStopFloor x the first pass's first step, *first_step), step t-1 was
+// already mostly shrinkage: the positions after step max(t-2, 1) are kept and MCM ends.
+int run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StageParams& sp,
+            int iterations, int threads, double f0, double f1, double stop = 0.0,
+            double* first_step = nullptr) {
+  double prev = 0.0;
+  std::vector<float> kx, ky, kz;  // positions after step t-2, by input index
   for (int it = 0; it < iterations; ++it) {
     run.tick("mcm", f0 + (f1 - f0) * it / iterations);
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, threads); });
     run.timed("mcm", &be, [&] { be.mcm_step(tree, sp, b); });
+    if (!(stop > 0.0) || !first_step) continue;
+    const double step = median_step(tree, b);
+    if (it == 0 && !(*first_step > 0.0)) *first_step = step;
+    const auto& X = tree.sorted_x();
+    const auto& Y = tree.sorted_y();
+    const auto& Z = tree.sorted_z();
+    if (it > 0 && step > stop * prev && step > kMcmStopFloor * *first_step) {
+      if (it == 1) {  // keep step 1
+        b.sx = X;
+        b.sy = Y;
+        b.sz = Z;
+        return 1;
+      }
+      for (std::size_t k = 0; k < b.n; ++k) {
+        b.sx[k] = kx[b.input_index[k]];
+        b.sy[k] = ky[b.input_index[k]];
+        b.sz[k] = kz[b.input_index[k]];
+      }
+      return it - 1;
+    }
+    prev = step;
+    kx.resize(b.n);
+    ky.resize(b.n);
+    kz.resize(b.n);
+    for (std::size_t k = 0; k < b.n; ++k) {
+      kx[b.input_index[k]] = X[k];
+      ky[b.input_index[k]] = Y[k];
+      kz[b.input_index[k]] = Z[k];
+    }
   }
+  return iterations;
+}
+
+// Noise estimate of the bilateral filter: 1.4826 x median displacement of one MCM step over
+// the current positions (tree built over them); leaves b.s* unchanged and no flags set.
+double mcm_displacement_scale(StageBackend& be, const Octree& tree, const StageParams& sp,
+                              Buffers& b) {
+  const std::vector<std::uint8_t> flags = b.flags;
+  be.mcm_step(tree, sp, b);
+  const auto& X = tree.sorted_x();
+  const auto& Y = tree.sorted_y();
+  const auto& Z = tree.sorted_z();
+  std::vector<float> d;
+  d.reserve(b.n);
+  for (std::size_t k = 0; k < b.n; ++k)
+    if (!(b.flags[k] & SF_FLAG_ISOLATED_MCM))
+      d.push_back(std::sqrt(sf_dist2(b.sx[k], b.sy[k], b.sz[k], X[k], Y[k], Z[k])));
+  b.sx = X;
+  b.sy = Y;
+  b.sz = Z;
+  b.flags = flags;
+  return 1.4826 * median(d);
+}
+
+// Bilateral smooth base: `iterations` bilateral steps from b.s*, the octree rebuilt before each;
+// sigma_n from one MCM step on the pass's input. Leaves the result in b.s*.
+void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams sp,
+                        const DenoiseParams& p, double f0, double f1) {
+  sp.sigma_d = 0.5f * sp.radius;
+  b.ox.assign(b.n, 0.f);
+  b.oy.assign(b.n, 0.f);
+  b.oz.assign(b.n, 0.f);
+  for (int it = 0; it < p.base_iterations; ++it) {
+    run.tick("mcm", f0 + (f1 - f0) * it / p.base_iterations);
+    run.timed("octree", nullptr,
+              [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
+    if (it == 0)
+      run.timed("mcm", &be, [&] {
+        const double est = p.base_sigma_n_scale * mcm_displacement_scale(be, tree, sp, b);
+        sp.sigma_n = static_cast<float>(std::max(est, 1e-6 * static_cast<double>(sp.radius)));
+      });
+    run.timed("mcm", &be, [&] {
+      be.bilateral_step(tree, sp, b);
+      b.sx.swap(b.ox);
+      b.sy.swap(b.oy);
+      b.sz.swap(b.oz);
+    });
+  }
+  for (auto& f : b.flags)  // isolated in a base step: counted as isolated in MCM
+    if (f & SF_FLAG_BILATERAL)
+      f = static_cast<std::uint8_t>((f & ~SF_FLAG_BILATERAL) | SF_FLAG_ISOLATED_MCM);
 }
 
 // The filter up to the descriptors (and sigma) for one pass: MCM, the smooth cloud's octree,
 // V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
-void run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams& sp,
-                  const DenoiseParams& p, double f0, double f1) {
+// Returns the MCM steps kept (p.base_iterations for the bilateral base).
+int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams& sp,
+                 const DenoiseParams& p, double f0, double f1, double* first_step) {
   const double span = f1 - f0;
-  run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span);
+  int steps = p.base_iterations;
+  if (p.base == SmoothBase::Bilateral)
+    run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span);
+  else
+    steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
+                    p.mcm_stop, first_step);
   run.tick("octree", f0 + 0.4 * span);
   run.timed("octree", nullptr, [&] {
     build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads);
@@ -277,10 +399,13 @@ void run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePar
     for (std::size_t k = 0; k < b.n; ++k)
       if (!(b.flags[k] & SF_FLAG_ISOLATED))
         h.push_back(std::fabs(b.vx[k] * b.nx[k] + b.vy[k] * b.ny[k] + b.vz[k] * b.nz[k]));
-    const double s = p.sigma_scale * 1.4826 * median(h);
+    // MCM stopped early: V holds the shape's shrinkage besides the noise (bench/quality).
+    const bool stopped = p.base == SmoothBase::Mcm && steps < p.mcm_iterations;
+    const double s = (stopped ? p.sigma_scale_stopped : p.sigma_scale) * 1.4826 * median(h);
     // A noise-free cloud gives 0: keep the weights defined (identical descriptors weigh 1).
     sp.sigma = static_cast<float>(std::max(s, 1e-6 * static_cast<double>(sp.radius)));
   });
+  return steps;
 }
 
 void add_float_attribute(PointCloud& cloud, const std::string& name, const std::vector<float>& v) {
@@ -439,6 +564,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   // the orientation, and x, y, z are freed while a pass runs (its buffers hold them).
   std::vector<float> x = std::move(s.valid.x), y = std::move(s.valid.y), z = std::move(s.valid.z);
   std::vector<std::uint8_t> ever(s.valid.index.size(), 0);  // flags over all passes, valid order
+  double first_step = 0.0;  // median displacement of the first pass's first MCM step
   Octree tree;
   Buffers b;
   for (int pass = 0; pass < params.passes; ++pass) {
@@ -446,7 +572,10 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     const double f1 = 0.05 + 0.95 * (pass + 1) / params.passes;
     load_positions(b, x, y, z, inx, iny, inz);
     for (auto* v : {&x, &y, &z}) std::vector<float>().swap(*v);
-    run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0));
+    const int steps =
+        run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0), &first_step);
+    s.report.passes = pass + 1;
+    s.report.mcm_steps.push_back(steps);
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
     run.timed("similarity", s.backend.get(), [&] { s.backend->similarity(tree, sp, b); });
     for (auto* v : {&x, &y, &z}) v->resize(b.n);
@@ -579,7 +708,8 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   Octree tree;
   Buffers b;
   load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
-  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95);
+  double first_step = 0.0;
+  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95, &first_step);
   // Same distance and weight as the similarity stage: d2 = |P(p) - P(q)|^2 / G^2.
   const std::size_t gg = static_cast<std::size_t>(b.grid) * static_cast<std::size_t>(b.grid);
   std::size_t kp = b.n;

@@ -25,6 +25,13 @@ enum class Interpolation {
   RbfSolve             ///< Gaussian RBF system with a small ridge, nearest samples only
 };
 
+/// What gives the smooth base p_S (ALGORITHM.md section 2).
+enum class SmoothBase {
+  Mcm,       ///< mean curvature motion: projection on the ball's regression plane
+  Bilateral  ///< bilateral steps (section 7): edge-keeping, and a ball straddling two sheets of
+             ///< a thin part does not pull its points together
+};
+
 /// How PCA normals are oriented.
 enum class NormalOrientation {
   Auto,              ///< agree with input normals (nx, ny, nz) if present, else AwayFromCentroid
@@ -49,28 +56,42 @@ using ProgressFn = std::function<bool(const std::string& stage, double fraction)
 
 /// Every parameter of the filter, with its unit and default.
 struct DenoiseParams {
-  double radius = 0.0;        ///< ball radius, input length units; 0 = estimate from `neighbors`
-  int neighbors = 30;         ///< mean ball count for the automatic radius (paper section 7.2)
-  int mcm_iterations = 8;     ///< MCM projection steps for the smooth base
-                              ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
-  int grid = 4;               ///< descriptor is grid x grid nodes over [-r, r]^2
-  double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
-  double sigma_scale = 0.5;   ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
-                              ///< (bench/quality: within 2.1% of the swept minimum on cube,
-                              ///< cylinder, sphere and plate at 0.5% noise; smaller keeps edges)
-  int search = 2;             ///< candidate block half-width, in cells (1 = the 27-cell block;
-                              ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
-  double cell_scale = 1.2;    ///< octree cell edge, in radii (>= 1): with `search`, the size of
-                              ///< the candidate block (bench/throughput: 1.0 is faster but 1.7%
-                              ///< worse on the 100k cube and cylinder)
-  DescriptorValue descriptor_value = DescriptorValue::HeightOfV;  ///< what the nodes sample
+  double radius = 0.0;     ///< ball radius, input length units; 0 = estimate from `neighbors`
+  int neighbors = 30;      ///< mean ball count for the automatic radius (paper section 7.2)
+  int mcm_iterations = 8;  ///< MCM projection steps for the smooth base
+                           ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
+  double mcm_stop = 0.7;   ///< end MCM early when a step moves the points (median) more
+                           ///< than mcm_stop x the step before (and more than 10 % of the
+                           ///< first step): the motion has turned from removing noise to
+                           ///< shrinking the shape; the positions two steps back are kept
+                           ///< (at least one step). 0 = always mcm_iterations steps.
+                           ///< (bench/quality: PU-Net 5k from 1 to 35 of 60 cells won against
+                           ///< bilateral; the 100k synthetic shapes never stop)
+  SmoothBase base = SmoothBase::Mcm;  ///< what the smooth base is
+  int base_iterations = 2;            ///< SmoothBase::Bilateral: bilateral steps
+  double base_sigma_n_scale = 2.0;    ///< SmoothBase::Bilateral: sigma_n = scale x 1.4826 median
+                                      ///< displacement of one MCM step (as BilateralParams)
+  int grid = 4;                       ///< descriptor is grid x grid nodes over [-r, r]^2
+  double sigma = 0.0;        ///< similarity width, length units; 0 = sigma_scale * noise estimate
+  double sigma_scale = 0.5;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
+                             ///< (bench/quality: within 2.1% of the swept minimum on cube,
+                             ///< cylinder, sphere and plate at 0.5% noise; smaller keeps edges)
+  double sigma_scale_stopped = 0.3;  ///< sigma_scale of a pass whose MCM stopped early (V then
+                                     ///< also holds shrinkage; bench/quality: PU-Net 35 -> 44
+                                     ///< of 60 cells against 0.5)
+  int search = 2;           ///< candidate block half-width, in cells (1 = the 27-cell block;
+                            ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
+  double cell_scale = 1.2;  ///< octree cell edge, in radii (>= 1): with `search`, the size of
+                            ///< the candidate block (bench/throughput: 1.0 is faster but 1.7%
+                            ///< worse on the 100k cube and cylinder)
+  DescriptorValue descriptor_value = DescriptorValue::HeightOfV;    ///< what the nodes sample
   Interpolation interpolation = Interpolation::NormalizedGaussian;  ///< samples -> nodes
-  double rbf_width = 1.0;     ///< interpolation kernel width, in grid spacings (2r / grid)
-  int rbf_samples = 32;       ///< RbfSolve: nearest samples in the system (4..64)
-  double rbf_ridge = 0.1;     ///< RbfSolve: ridge added to the unit kernel diagonal (unitless;
-                              ///< 1e-3 interpolates the noise itself)
-  double frame_gap = 1e-6;    ///< frame degenerate if the normal-covariance eigen-gap is below
-                              ///< this (unitless: normals are unit vectors)
+  double rbf_width = 1.0;   ///< interpolation kernel width, in grid spacings (2r / grid)
+  int rbf_samples = 32;     ///< RbfSolve: nearest samples in the system (4..64)
+  double rbf_ridge = 0.1;   ///< RbfSolve: ridge added to the unit kernel diagonal (unitless;
+                            ///< 1e-3 interpolates the noise itself)
+  double frame_gap = 1e-6;  ///< frame degenerate if the normal-covariance eigen-gap is below
+                            ///< this (unitless: normals are unit vectors)
   bool mcm_inverse_density = false;  ///< MCM weights 1 / (neighbour's ball count), as CGAL
   double mcm_taper = 0.0;  ///< MCM weights fall linearly in d^2 from 1 at (1 - mcm_taper) r
                            ///< to 0 at r (fraction of r, 0..1; 0 = uniform ball, the paper):
@@ -79,46 +100,49 @@ struct DenoiseParams {
                            ///< costs the cube and cylinder 5-6% RMSE, hence off)
   NormalOrientation orientation = NormalOrientation::Auto;  ///< sign convention of normals
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
-  int passes = 2;             ///< whole-filter passes (>1: sigma re-estimated each pass;
-                              ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
+  int passes = 2;                   ///< whole-filter passes (>1: sigma re-estimated each pass;
+                                    ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
-  std::string device;         ///< OpenCL device selector ("" = first GPU, else first device)
+  std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
                                             ///< ignored); null = open one for this call
-  int threads = 0;            ///< host threads, 0 = all
-  ProgressFn progress;        ///< optional
+  int threads = 0;                          ///< host threads, 0 = all
+  ProgressFn progress;                      ///< optional
 };
 
 /// Parameters of the bilateral baseline (ALGORITHM.md section 7).
 struct BilateralParams {
-  double radius = 0.0;      ///< ball radius, length units; 0 = estimate from neighbors
-  int neighbors = 30;       ///< mean ball count for the automatic radius
-  double sigma_d = 0.0;     ///< spatial width, length units; 0 = radius / 2
-  double sigma_n = 0.0;     ///< normal-offset width, length units; 0 = sigma_n_scale * noise
+  double radius = 0.0;         ///< ball radius, length units; 0 = estimate from neighbors
+  int neighbors = 30;          ///< mean ball count for the automatic radius
+  double sigma_d = 0.0;        ///< spatial width, length units; 0 = radius / 2
+  double sigma_n = 0.0;        ///< normal-offset width, length units; 0 = sigma_n_scale * noise
   double sigma_n_scale = 1.0;  ///< automatic sigma_n = scale * 1.4826 median plane distance
-  int iterations = 1;       ///< bilateral steps (octree rebuilt between steps)
+  int iterations = 1;          ///< bilateral steps (octree rebuilt between steps)
   NormalOrientation orientation = NormalOrientation::Auto;  ///< unused: the step is sign-free
-  Backend backend = Backend::Auto;  ///< as DenoiseParams::backend
-  std::string device;       ///< as DenoiseParams::device
-  std::shared_ptr<ComputeContext> context;  ///< as DenoiseParams::context
-  int threads = 0;          ///< host threads, 0 = all
-  ProgressFn progress;      ///< optional
+  Backend backend = Backend::Auto;                          ///< as DenoiseParams::backend
+  std::string device;                                       ///< as DenoiseParams::device
+  std::shared_ptr<ComputeContext> context;                  ///< as DenoiseParams::context
+  int threads = 0;                                          ///< host threads, 0 = all
+  ProgressFn progress;                                      ///< optional
 };
 
 struct StageTime {
   std::string name;
-  double seconds = 0.0;   ///< wall time on the host
+  double seconds = 0.0;         ///< wall time on the host
   double device_seconds = 0.0;  ///< OpenCL event-profiled kernel time, 0 for the reference
 };
 
 /// What a run did.
 struct DenoiseReport {
-  std::string backend;      ///< "reference" or "opencl"
-  std::string device;       ///< OpenCL device name, empty for the reference
-  std::string notice;       ///< one line on how the backend was chosen (Auto fell back), or empty
-  double radius = 0.0;      ///< ball radius used, length units
-  double sigma = 0.0;       ///< similarity width used (last pass), length units
+  std::string backend;  ///< "reference" or "opencl"
+  std::string device;   ///< OpenCL device name, empty for the reference
+  std::string notice;   ///< one line on how the backend was chosen (Auto fell back), or empty
+  double radius = 0.0;  ///< ball radius used, length units
+  double sigma = 0.0;   ///< similarity width used (last pass), length units
   int octree_level = 0;
+  int passes = 0;              ///< whole-filter passes run (a later pass whose MCM is pure
+                               ///< shrinkage from its second step on is not run)
+  std::vector<int> mcm_steps;  ///< MCM steps kept in each pass run (mcm_stop may end MCM early)
   std::size_t points = 0;
   std::size_t invalid = 0;     ///< NaN / infinite coordinates, left untouched
   std::size_t isolated = 0;    ///< fewer than 4 points in the ball at some stage, not moved there
