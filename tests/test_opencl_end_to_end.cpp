@@ -94,8 +94,10 @@ void expect_denoise_agrees(const Cloud& cloud, simfilter::DenoiseParams p,
   EXPECT_EQ(rr.isolated, ro.isolated);
   EXPECT_EQ(rr.degenerate, ro.degenerate);
   if (p.passes == 1) {
-    // sigma comes from a median of |<V, n>| over bit-identical MCM and normals.
+    // sigma comes from a median of |<V, n>| over bit-identical MCM and normals; the early MCM
+    // stop from medians of bit-identical step displacements.
     EXPECT_EQ(rr.sigma, ro.sigma);
+    EXPECT_EQ(rr.mcm_steps, ro.mcm_steps);
   } else {
     // Later passes start from outputs within kClose r of each other (asserted below), so each
     // |<V, n>| and hence the median moves by about that much at most, times the sigma scale.
@@ -123,6 +125,15 @@ TEST_P(EndToEnd, DenoiseAgreesOnePass) {
   p.search = 1;
   p.passes = 1;
   expect_denoise_agrees(c_.cloud, p, c_.cloud.name + " denoise (search 1, one pass)");
+}
+
+// The bilateral smooth base (orchestration over the shared bilateral and MCM stages).
+TEST_P(EndToEnd, DenoiseAgreesWithBilateralBase) {
+  simfilter::DenoiseParams p;
+  p.search = 1;
+  p.passes = 1;
+  p.base = simfilter::SmoothBase::Bilateral;
+  expect_denoise_agrees(c_.cloud, p, c_.cloud.name + " denoise (bilateral base, one pass)");
 }
 
 TEST_P(EndToEnd, SmoothAndBilateralAgree) {

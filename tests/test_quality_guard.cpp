@@ -130,6 +130,76 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnNoisyCube) {
   EXPECT_LT(b.surface, 0.6 * before.surface) << msg;
   EXPECT_LT(a.surface, kMaxSurfaceRatio * b.surface) << msg;
   EXPECT_LT(a.edge, kMaxEdgeRatio * b.edge) << msg;
+  // Dense and noisy: MCM removes noise in every step, the early stop must not end it.
+  EXPECT_EQ(rep.mcm_steps, std::vector<int>(static_cast<std::size_t>(dp.passes), dp.mcm_iterations))
+      << msg;
+}
+
+// The sparse regime of the PU-Net 5k set (bench/quality/RESULTS.md): a sphere of kSparsePoints
+// points, noise 1% of its radius, k = 30. The ball is then large against the curvature and MCM
+// turns from removing noise to shrinking the sphere after a step or two.
+constexpr std::size_t kSparsePoints = 3000;
+constexpr double kSparseNoise = 0.01;  // of the radius, per coordinate
+// Measured here: noisy 9.94e-3; default denoise (MCM stops after 1 step, so every pass uses
+// the bilateral base) 2.120e-3; the MCM base with the early stop 1.829e-3 (1 step kept); the
+// MCM base without it 2.346e-3; our bilateral, better of 2 and 3 iterations, 9.116e-3.
+// Bounds: the measured ratios plus slack.
+constexpr double kMaxSparseRatio = 0.3;    // default / bilateral (measured 0.233)
+constexpr double kMaxDefaultRatio = 0.95;  // default / MCM without the stop (measured 0.904)
+constexpr double kMaxStopRatio = 0.85;     // MCM with the stop / without (measured 0.778)
+
+TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {
+  SCOPED_TRACE("seed " + std::to_string(kSeed) + ", " + std::to_string(kSparsePoints) + " points");
+  std::mt19937 g(kSeed);
+  std::vector<double> x, y, z;
+  for (std::size_t i = 0; i < kSparsePoints; ++i) {  // uniform on the unit sphere, plus noise
+    const double u = 2.0 * uniform01(g) - 1.0, t = 6.283185307179586 * uniform01(g);
+    const double rho = std::sqrt(1.0 - u * u);
+    x.push_back(rho * std::cos(t) + kSparseNoise * gaussian(g));
+    y.push_back(rho * std::sin(t) + kSparseNoise * gaussian(g));
+    z.push_back(u + kSparseNoise * gaussian(g));
+  }
+  const simfilter::PointCloud noisy = simfilter::make_cloud(x, y, z);
+  auto rmse = [](const simfilter::PointCloud& c) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const double d = std::hypot(c.absolute(i, 0), c.absolute(i, 1), c.absolute(i, 2)) - 1.0;
+      s += d * d;
+    }
+    return std::sqrt(s / static_cast<double>(c.size()));
+  };
+  simfilter::PointCloud ours = noisy;
+  simfilter::DenoiseParams dp;
+  dp.backend = simfilter::Backend::Reference;
+  const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
+  ASSERT_FALSE(rep.mcm_steps.empty());
+  double best_bil = 1e9;
+  for (int it : {2, 3}) {  // the bilateral at its better iteration count, as in the bench
+    simfilter::PointCloud bil = noisy;
+    simfilter::BilateralParams bp;
+    bp.radius = rep.radius;
+    bp.iterations = it;
+    bp.backend = simfilter::Backend::Reference;
+    simfilter::bilateral(bil, bp);
+    best_bil = std::min(best_bil, rmse(bil));
+  }
+  simfilter::PointCloud mcm = noisy, plain = noisy;  // MCM base with and without the stop
+  dp.base = simfilter::SmoothBase::Mcm;
+  const simfilter::DenoiseReport rm = simfilter::denoise(mcm, dp);
+  dp.mcm_stop = 0.0;
+  simfilter::denoise(plain, dp);
+  const double a = rmse(ours), n = rmse(noisy), m = rmse(mcm), p = rmse(plain);
+  const std::string msg = "noisy " + std::to_string(n) + ", denoise " + std::to_string(a) +
+                          " (MCM steps " + std::to_string(rep.mcm_steps[0]) + "), MCM base " +
+                          std::to_string(m) + " (steps " + std::to_string(rm.mcm_steps[0]) +
+                          "), without the stop " + std::to_string(p) + ", bilateral " +
+                          std::to_string(best_bil) + ", radius " + std::to_string(rep.radius);
+  std::printf("%s\n", msg.c_str());
+  EXPECT_EQ(rep.mcm_steps[0], 0) << msg;  // switched to the bilateral base
+  EXPECT_LT(rm.mcm_steps[0], dp.mcm_iterations) << msg;
+  EXPECT_LT(a, kMaxSparseRatio * best_bil) << msg;
+  EXPECT_LT(a, kMaxDefaultRatio * p) << msg;
+  EXPECT_LT(m, kMaxStopRatio * p) << msg;
 }
 
 }  // namespace

@@ -16,6 +16,7 @@ import subprocess
 import sys
 
 import harness as H
+import punet_summary as PS
 
 CSV = os.path.join(H.HERE, "results.csv")
 FIELDS = ["exp", "case", "filter", "params", "surf", "edge", "flat", "index", "chamfer",
@@ -226,6 +227,16 @@ def cmd_table(args):
     while i < len(text):
         line = text[i]
         out.append(line)
+        if line.startswith("<!-- summary:"):  # <!-- summary:REF|EXP,EXP -->: PU-Net cells won
+            spec = line[len("<!-- summary:"):-len(" -->")].strip()
+            ref, _, exps = spec.partition("|")
+            j = i + 1
+            while j < len(text) and text[j] != "<!-- end -->":
+                j += 1
+            out += PS.summary(ref, exps.split(","))
+            out.append("<!-- end -->")
+            i = j + 1
+            continue
         if line.startswith("<!-- table:"):
             spec = line[len("<!-- table:"):-len(" -->")].strip()
             exp, _, kind = spec.partition("|")

@@ -39,12 +39,14 @@ void FilterOptions::resolve() {
     params.descriptor_value = DescriptorValue::HeightOfGraph;
   else
     throw UsageError("unknown descriptor value '" + descriptor_value + "' (v, graph)");
-  if (base == "mcm")
+  if (base == "auto")
+    params.base = SmoothBase::Auto;
+  else if (base == "mcm")
     params.base = SmoothBase::Mcm;
   else if (base == "bilateral")
     params.base = SmoothBase::Bilateral;
   else
-    throw UsageError("unknown smooth base '" + base + "' (mcm, bilateral)");
+    throw UsageError("unknown smooth base '" + base + "' (auto, mcm, bilateral)");
   if (interpolation == "gaussian")
     params.interpolation = Interpolation::NormalizedGaussian;
   else if (interpolation == "rbf")
@@ -127,10 +129,11 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "Factor of the automatic similarity width in a pass whose MCM stopped early")
       ->capture_default_str();
   sub->add_option("--base", o.base,
-                  "Smooth base: mcm (--mcm-iterations projection steps) or bilateral "
-                  "(--base-iterations bilateral steps)")
+                  "Smooth base: mcm (--mcm-iterations projection steps), bilateral "
+                  "(--base-iterations bilateral steps), or auto (mcm; bilateral in every pass "
+                  "when the first pass's MCM stops early)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"mcm", "bilateral"}));
+      ->check(CLI::IsMember({"auto", "mcm", "bilateral"}));
   sub->add_option("--base-iterations", o.params.base_iterations, "Bilateral base: bilateral steps")
       ->capture_default_str();
   sub->add_option("--base-sigma-n-scale", o.params.base_sigma_n_scale,

@@ -21,7 +21,7 @@ struct FilterOptions {
   std::string orientation = "auto";
   std::string descriptor_value = "v";
   std::string interpolation = "gaussian";
-  std::string base = "mcm";
+  std::string base = "auto";
   std::vector<double> viewpoint;
   std::string dump;
   std::string encoding;

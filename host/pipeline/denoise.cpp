@@ -353,18 +353,40 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
       f = static_cast<std::uint8_t>((f & ~SF_FLAG_BILATERAL) | SF_FLAG_ISOLATED_MCM);
 }
 
-// The filter up to the descriptors (and sigma) for one pass: MCM, the smooth cloud's octree,
-// V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
-// Returns the MCM steps kept (p.base_iterations for the bilateral base).
+// Which base the passes use, decided in the first pass (SmoothBase::Auto).
+struct BaseChoice {
+  double first_step = 0.0;  // median displacement of the first pass's first MCM step
+  bool bilateral = false;   // Auto: the first pass's MCM stopped early
+  bool decided = false;
+};
+
+// The filter up to the descriptors (and sigma) for one pass: smooth base, the smooth cloud's
+// octree, V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
+// Returns the MCM steps kept (0 for a bilateral base).
 int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams& sp,
-                 const DenoiseParams& p, double f0, double f1, double* first_step) {
+                 const DenoiseParams& p, double f0, double f1, BaseChoice& choice) {
   const double span = f1 - f0;
-  int steps = p.base_iterations;
-  if (p.base == SmoothBase::Bilateral)
+  int steps = 0;
+  bool mcm_stopped = false;
+  if (p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral)) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span);
-  else
+  } else {
     steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
-                    p.mcm_stop, first_step);
+                    p.mcm_stop, &choice.first_step);
+    mcm_stopped = steps < p.mcm_iterations;
+    if (p.base == SmoothBase::Auto && !choice.decided && mcm_stopped) {
+      // The ball is large against the shape: MCM shrinks it from the second step on. The
+      // bilateral base keeps it (bench/quality: PU-Net 5k 44 -> 56 of 60 cells won).
+      choice.bilateral = true;
+      b.sx = b.px;
+      b.sy = b.py;
+      b.sz = b.pz;
+      run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span);
+      steps = 0;
+      mcm_stopped = false;
+    }
+  }
+  choice.decided = true;
   run.tick("octree", f0 + 0.4 * span);
   run.timed("octree", nullptr, [&] {
     build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads);
@@ -400,8 +422,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       if (!(b.flags[k] & SF_FLAG_ISOLATED))
         h.push_back(std::fabs(b.vx[k] * b.nx[k] + b.vy[k] * b.ny[k] + b.vz[k] * b.nz[k]));
     // MCM stopped early: V holds the shape's shrinkage besides the noise (bench/quality).
-    const bool stopped = p.base == SmoothBase::Mcm && steps < p.mcm_iterations;
-    const double s = (stopped ? p.sigma_scale_stopped : p.sigma_scale) * 1.4826 * median(h);
+    const double s = (mcm_stopped ? p.sigma_scale_stopped : p.sigma_scale) * 1.4826 * median(h);
     // A noise-free cloud gives 0: keep the weights defined (identical descriptors weigh 1).
     sp.sigma = static_cast<float>(std::max(s, 1e-6 * static_cast<double>(sp.radius)));
   });
@@ -564,7 +585,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   // the orientation, and x, y, z are freed while a pass runs (its buffers hold them).
   std::vector<float> x = std::move(s.valid.x), y = std::move(s.valid.y), z = std::move(s.valid.z);
   std::vector<std::uint8_t> ever(s.valid.index.size(), 0);  // flags over all passes, valid order
-  double first_step = 0.0;  // median displacement of the first pass's first MCM step
+  BaseChoice choice;
   Octree tree;
   Buffers b;
   for (int pass = 0; pass < params.passes; ++pass) {
@@ -573,7 +594,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     load_positions(b, x, y, z, inx, iny, inz);
     for (auto* v : {&x, &y, &z}) std::vector<float>().swap(*v);
     const int steps =
-        run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0), &first_step);
+        run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0), choice);
     s.report.passes = pass + 1;
     s.report.mcm_steps.push_back(steps);
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
@@ -708,8 +729,8 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   Octree tree;
   Buffers b;
   load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
-  double first_step = 0.0;
-  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95, &first_step);
+  BaseChoice choice;
+  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95, choice);
   // Same distance and weight as the similarity stage: d2 = |P(p) - P(q)|^2 / G^2.
   const std::size_t gg = static_cast<std::size_t>(b.grid) * static_cast<std::size_t>(b.grid);
   std::size_t kp = b.n;

@@ -27,6 +27,7 @@ enum class Interpolation {
 
 /// What gives the smooth base p_S (ALGORITHM.md section 2).
 enum class SmoothBase {
+  Auto,      ///< Mcm; when the first pass's MCM stops early (mcm_stop), Bilateral in every pass
   Mcm,       ///< mean curvature motion: projection on the ball's regression plane
   Bilateral  ///< bilateral steps (section 7): edge-keeping, and a ball straddling two sheets of
              ///< a thin part does not pull its points together
@@ -67,16 +68,18 @@ struct DenoiseParams {
                            ///< (at least one step). 0 = always mcm_iterations steps.
                            ///< (bench/quality: PU-Net 5k from 1 to 35 of 60 cells won against
                            ///< bilateral; the 100k synthetic shapes never stop)
-  SmoothBase base = SmoothBase::Mcm;  ///< what the smooth base is
-  int base_iterations = 2;            ///< SmoothBase::Bilateral: bilateral steps
-  double base_sigma_n_scale = 2.0;    ///< SmoothBase::Bilateral: sigma_n = scale x 1.4826 median
-                                      ///< displacement of one MCM step (as BilateralParams)
-  int grid = 4;                       ///< descriptor is grid x grid nodes over [-r, r]^2
+  SmoothBase base = SmoothBase::Auto;  ///< what the smooth base is (bench/quality: Auto wins
+                                       ///< 56 of 60 PU-Net cells, Mcm 44; the same on 100k)
+  int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
+                            ///< passes beat 2 steps)
+  double base_sigma_n_scale = 2.0;  ///< SmoothBase::Bilateral: sigma_n = scale x 1.4826 median
+                                    ///< displacement of one MCM step (as BilateralParams)
+  int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;        ///< similarity width, length units; 0 = sigma_scale * noise estimate
   double sigma_scale = 0.5;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
                              ///< (bench/quality: within 2.1% of the swept minimum on cube,
                              ///< cylinder, sphere and plate at 0.5% noise; smaller keeps edges)
-  double sigma_scale_stopped = 0.3;  ///< sigma_scale of a pass whose MCM stopped early (V then
+  double sigma_scale_stopped = 0.2;  ///< sigma_scale of a pass whose MCM stopped early (V then
                                      ///< also holds shrinkage; bench/quality: PU-Net 35 -> 44
                                      ///< of 60 cells against 0.5)
   int search = 2;           ///< candidate block half-width, in cells (1 = the 27-cell block;
@@ -142,7 +145,8 @@ struct DenoiseReport {
   int octree_level = 0;
   int passes = 0;              ///< whole-filter passes run (a later pass whose MCM is pure
                                ///< shrinkage from its second step on is not run)
-  std::vector<int> mcm_steps;  ///< MCM steps kept in each pass run (mcm_stop may end MCM early)
+  std::vector<int> mcm_steps;  ///< MCM steps kept in each pass run (mcm_stop may end MCM
+                               ///< early; 0: the pass used the bilateral base)
   std::size_t points = 0;
   std::size_t invalid = 0;     ///< NaN / infinite coordinates, left untouched
   std::size_t isolated = 0;    ///< fewer than 4 points in the ball at some stage, not moved there
