@@ -222,7 +222,7 @@ class OpenCLBackend final : public StageBackend {
       auto tix = window(tree, b.t1x, bt), tiy = window(tree, b.t1y, bt),
            tiz = window(tree, b.t1z, bt);
       auto fl = window(tree, b.flags, bt);
-      auto desc = ctx_->buffer<float>(bt.count * gg, CL_MEM_WRITE_ONLY);
+      auto desc = out_to(b.desc, bt, gg);
       auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
       Kernel k = kernel("descriptors.cl", opts, "descriptors");
       Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r << spacing << inv2s2
@@ -261,19 +261,15 @@ class OpenCLBackend final : public StageBackend {
       Kernel kh = kernel("similarity.cl", opts, "local_heights");
       Args(kh) << bt.span << vx << vy << vz << nx << ny << nz << tx << ty << tz << hx << hy << hz;
       launch(kh, bt.span);
-      auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt), ws = out<float>(bt);
-      auto nc = out<cl_uint>(bt);
-      // Node-major copy of the descriptors (see transpose_descriptors), padded by one chunk.
-      const cl_uint span = static_cast<cl_uint>(desc.size() / gg);
-      const cl_uint stride = span + 8;
-      auto desc_t = ctx_->buffer<float>(static_cast<std::size_t>(stride) * gg);
-      Kernel kt = kernel("similarity.cl", opts, "transpose_descriptors");
-      Args(kt) << span << stride << desc << desc_t;
-      launch(kt, span);
+      auto ox = out_to(b.ox, bt), oy = out_to(b.oy, bt), oz = out_to(b.oz, bt),
+           ws = out_to(b.wsum, bt);
+      auto nc = out_to(b.ncand, bt);
+      // The kernel clamps its chunk reads to the window's last point.
+      const cl_uint last = static_cast<cl_uint>(desc.size() / gg) - 1;
       Kernel k = kernel("similarity.cl", opts, "similarity");
       Args(k) << bt.first << bt.count << bt.base << sx << sy << sz << tb << search << inv_s2 << desc
-              << desc_t << stride << hx << hy << hz << fl << px << py << pz << nx << ny << nz << tx
-              << ty << tz << ox << oy << oz << ws << nc;
+              << last << hx << hy << hz << fl << px << py << pz << nx << ny << nz << tx << ty << tz
+              << ox << oy << oz << ws << nc;
       launch(k, bt.count);
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);
@@ -427,6 +423,19 @@ class OpenCLBackend final : public StageBackend {
   template <class T>
   Buffer<T> out(const Batch& bt) const {
     return ctx_->buffer<T>(bt.count, CL_MEM_WRITE_ONLY);
+  }
+  // Output written straight into elements [first, first + count) of dst (width values per
+  // point) on a CPU device (no device copy beside the host array; fetch() then reads it onto
+  // itself, which OpenCL defines once the kernel has finished), else a device buffer. dst must
+  // not be read by the same kernel.
+  template <class T>
+  Buffer<T> out_to(std::vector<T>& dst, const Batch& bt, std::size_t width = 1) const {
+    const std::size_t count = static_cast<std::size_t>(bt.count) * width;
+    if (dst.size() < static_cast<std::size_t>(bt.first) * width + count)
+      throw ComputeError("OpenCL backend: an output buffer is shorter than the cloud");
+    if (!(read_only_ & CL_MEM_USE_HOST_PTR)) return ctx_->buffer<T>(count, CL_MEM_WRITE_ONLY);
+    return ctx_->buffer<T>(count, CL_MEM_WRITE_ONLY | CL_MEM_USE_HOST_PTR,
+                           dst.data() + static_cast<std::size_t>(bt.first) * width);
   }
   template <class T>
   void fetch(const Buffer<T>& buf, T* dst, std::size_t count) const {
