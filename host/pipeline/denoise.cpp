@@ -257,9 +257,9 @@ double median_step(const Octree& tree, const Buffers& b) {
 //
 // Early stop (stop > 0): while MCM removes noise, each step moves the points (median) much
 // less than the one before; once it only shrinks the shape (curvature, thin parts, features
-// smaller than the ball), the steps stop shrinking. When step t moves more than stop x step
-// t-1 (and more than kMcmStopFloor x the first pass's first step, *first_step), step t-1 was
-// already mostly shrinkage: the positions after step max(t-2, 1) are kept and MCM ends.
+// smaller than the ball), the steps stop shrinking. When step t >= 3 moves more than stop x
+// step t-1 (and more than kMcmStopFloor x the first pass's first step, *first_step), step t-1
+// was already mostly shrinkage: the positions after step t-2 are kept and MCM ends.
 int run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StageParams& sp,
             int iterations, int threads, double f0, double f1, double stop = 0.0,
             double* first_step = nullptr) {
@@ -276,13 +276,9 @@ int run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StagePar
     const auto& X = tree.sorted_x();
     const auto& Y = tree.sorted_y();
     const auto& Z = tree.sorted_z();
-    if (it > 0 && step > stop * prev && step > kMcmStopFloor * *first_step) {
-      if (it == 1) {  // keep step 1
-        b.sx = X;
-        b.sy = Y;
-        b.sz = Z;
-        return 1;
-      }
+    // From the third step on: at high noise against the ball (1 % on the 100k cube) the second
+    // step still moves as much as the first, and the decay starts later.
+    if (it > 1 && step > stop * prev && step > kMcmStopFloor * *first_step) {
       for (std::size_t k = 0; k < b.n; ++k) {
         b.sx[k] = kx[b.input_index[k]];
         b.sy[k] = ky[b.input_index[k]];

@@ -61,18 +61,18 @@ struct DenoiseParams {
   int neighbors = 30;      ///< mean ball count for the automatic radius (paper section 7.2)
   int mcm_iterations = 8;  ///< MCM projection steps for the smooth base
                            ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
-  double mcm_stop = 0.7;   ///< end MCM early when a step moves the points (median) more
-                           ///< than mcm_stop x the step before (and more than 10 % of the
-                           ///< first step): the motion has turned from removing noise to
-                           ///< shrinking the shape; the positions two steps back are kept
-                           ///< (at least one step). 0 = always mcm_iterations steps.
-                           ///< (bench/quality: PU-Net 5k from 1 to 35 of 60 cells won against
-                           ///< bilateral; the 100k synthetic shapes never stop)
+  double mcm_stop = 0.8;   ///< end MCM early when step t >= 3 moves the points (median) more
+                           ///< than mcm_stop x step t-1 (and more than 10 % of the first
+                           ///< step): the motion has turned from removing noise to shrinking
+                           ///< the shape; the positions after step t-2 are kept.
+                           ///< 0 = always mcm_iterations steps. (bench/quality: PU-Net 5k
+                           ///< cells won against bilateral from 1 to 56 of 60 with base Auto;
+                           ///< the 100k synthetic shapes at 0.25-1 % noise never stop)
   SmoothBase base = SmoothBase::Auto;  ///< what the smooth base is (bench/quality: Auto wins
-                                       ///< 56 of 60 PU-Net cells, Mcm 44; the same on 100k)
+                                       ///< 56 of 60 PU-Net cells; the same on 100k)
   int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
                             ///< passes beat 2 steps)
-  double base_sigma_n_scale = 2.0;  ///< SmoothBase::Bilateral: sigma_n = scale x 1.4826 median
+  double base_sigma_n_scale = 2.0;  ///< bilateral base: sigma_n = scale x 1.4826 median
                                     ///< displacement of one MCM step (as BilateralParams)
   int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;        ///< similarity width, length units; 0 = sigma_scale * noise estimate
@@ -80,8 +80,8 @@ struct DenoiseParams {
                              ///< (bench/quality: within 2.1% of the swept minimum on cube,
                              ///< cylinder, sphere and plate at 0.5% noise; smaller keeps edges)
   double sigma_scale_stopped = 0.2;  ///< sigma_scale of a pass whose MCM stopped early (V then
-                                     ///< also holds shrinkage; bench/quality: PU-Net 35 -> 44
-                                     ///< of 60 cells against 0.5)
+                                     ///< also holds shrinkage; bench/quality, MCM base: PU-Net
+                                     ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
   int search = 2;           ///< candidate block half-width, in cells (1 = the 27-cell block;
                             ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
   double cell_scale = 1.2;  ///< octree cell edge, in radii (>= 1): with `search`, the size of
