@@ -305,19 +305,12 @@ double mcm_displacement_scale(StageBackend& be, const Octree& tree, const StageP
                               Buffers& b) {
   const std::vector<std::uint8_t> flags = b.flags;
   be.mcm_step(tree, sp, b);
-  const auto& X = tree.sorted_x();
-  const auto& Y = tree.sorted_y();
-  const auto& Z = tree.sorted_z();
-  std::vector<float> d;
-  d.reserve(b.n);
-  for (std::size_t k = 0; k < b.n; ++k)
-    if (!(b.flags[k] & SF_FLAG_ISOLATED_MCM))
-      d.push_back(std::sqrt(sf_dist2(b.sx[k], b.sy[k], b.sz[k], X[k], Y[k], Z[k])));
-  b.sx = X;
-  b.sy = Y;
-  b.sz = Z;
+  const double step = median_step(tree, b);
+  b.sx = tree.sorted_x();
+  b.sy = tree.sorted_y();
+  b.sz = tree.sorted_z();
   b.flags = flags;
-  return 1.4826 * median(d);
+  return 1.4826 * step;
 }
 
 // Bilateral smooth base: `iterations` bilateral steps from b.s*, the octree rebuilt before each;
