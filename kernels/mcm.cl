@@ -134,12 +134,7 @@ __kernel void mcm_moments(uint first, uint count, uint base, __global const floa
   mom[g] = m.x;
   mom[(size_t)count + g] = m.y;
   mom[(size_t)2 * count + g] = m.z;
-  mom[(size_t)3 * count + g] = M.a00;
-  mom[(size_t)4 * count + g] = M.a01;
-  mom[(size_t)5 * count + g] = M.a02;
-  mom[(size_t)6 * count + g] = M.a11;
-  mom[(size_t)7 * count + g] = M.a12;
-  mom[(size_t)8 * count + g] = M.a22;
+  sf_store_sym3(mom + (size_t)3 * count, count, g, M);
 }
 
 /* Second half: each point moved along the smallest eigenvector n of M by <m, n> (its projection
@@ -173,13 +168,7 @@ __kernel void mcm_project(uint count, uint off, __global const float* px, __glob
   for (uint g = i0; g < count; ++g) {
     sf_vec3 p = sf_v3(px[off + g], py[off + g], pz[off + g]);
     sf_vec3 m = sf_v3(mom[g], mom[(size_t)count + g], mom[(size_t)2 * count + g]);
-    sf_sym3 M;
-    M.a00 = mom[(size_t)3 * count + g];
-    M.a01 = mom[(size_t)4 * count + g];
-    M.a02 = mom[(size_t)5 * count + g];
-    M.a11 = mom[(size_t)6 * count + g];
-    M.a12 = mom[(size_t)7 * count + g];
-    M.a22 = mom[(size_t)8 * count + g];
+    sf_sym3 M = sf_load_sym3(mom + (size_t)3 * count, count, g);
     sf_eig3 eg = sf_eig_sym3(M);
     sf_vec3 n = eg.vec[0];
     sf_vec3 o = sf_add(p, sf_scale(n, sf_dot(m, n)));

@@ -236,6 +236,17 @@ inline void sf_store_sym3(__global float* m, uint stride, uint i, sf_sym3 a) {
   m[(size_t)5 * stride + i] = a.a22;
 }
 
+inline sf_sym3 sf_load_sym3(__global const float* m, uint stride, uint i) {
+  sf_sym3 a;
+  a.a00 = m[i];
+  a.a01 = m[(size_t)stride + i];
+  a.a02 = m[(size_t)2 * stride + i];
+  a.a11 = m[(size_t)3 * stride + i];
+  a.a12 = m[(size_t)4 * stride + i];
+  a.a22 = m[(size_t)5 * stride + i];
+  return a;
+}
+
 /* The eigen-decompositions of the 16 matrices i0 .. i0 + 15 of sf_store_sym3's layout, solved on
  * float16 lanes (the scalar operations lane by lane: e[l] is sf_eig_sym3 of matrix i0 + l). */
 inline void sf_eig16(__global const float* m, uint stride, uint i0, sf_eig3* e) {
