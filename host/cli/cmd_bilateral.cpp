@@ -22,16 +22,10 @@ void run_bilateral(BilateralOptions& o, CliContext& ctx) {
   o.b.radius = o.f.params.radius;
   o.b.neighbors = o.f.params.neighbors;
   PointCloud cloud = read_input(o.f);
-  DenoiseReport rep;
-  {
-    Progress prog(ctx);
-    o.b.progress = prog.callback();
-    rep = bilateral(cloud, o.b);
-  }
+  const DenoiseReport rep =
+      run_with_progress(ctx, o.b.progress, [&] { return bilateral(cloud, o.b); });
   write_output(ctx, o.f, cloud);
-  Summary s;
-  s.add("input", "input", o.f.input);
-  s.add("output", "output", o.f.output);
+  Summary s = io_summary(o.f);
   s.add("iterations", "iterations", static_cast<std::uint64_t>(o.b.iterations));
   print_report(ctx, rep, s, "bilateral");  // "sigma" is sigma_n
 }

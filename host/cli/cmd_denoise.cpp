@@ -12,17 +12,10 @@ namespace {
 void run_denoise(FilterOptions& o, CliContext& ctx) {
   o.resolve();
   PointCloud cloud = read_input(o);
-  DenoiseReport rep;
-  {
-    Progress prog(ctx);
-    o.params.progress = prog.callback();
-    rep = denoise(cloud, o.params, o.dump_fields);
-  }
+  const DenoiseReport rep = run_with_progress(
+      ctx, o.params.progress, [&] { return denoise(cloud, o.params, o.dump_fields); });
   write_output(ctx, o, cloud);
-  Summary s;
-  s.add("input", "input", o.input);
-  s.add("output", "output", o.output);
-  print_report(ctx, rep, s, "denoise");
+  print_report(ctx, rep, io_summary(o), "denoise");
 }
 }  // namespace
 

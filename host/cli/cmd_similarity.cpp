@@ -33,12 +33,8 @@ void run_similarity(SimilarityOptions& o, CliContext& ctx) {
   o.f.resolve();
   PointCloud cloud = read_input(o.f);
   DenoiseReport rep;
-  std::vector<float> s;
-  {
-    Progress prog(ctx);
-    o.f.params.progress = prog.callback();
-    s = similarity_to(cloud, o.point, o.f.params, &rep);
-  }
+  const std::vector<float> s = run_with_progress(
+      ctx, o.f.params.progress, [&] { return similarity_to(cloud, o.point, o.f.params, &rep); });
   std::vector<float> inv(s.size()), zero(s.size(), 0.f);
   for (std::size_t i = 0; i < s.size(); ++i) inv[i] = 1.f - s[i];
   set_attribute(cloud, "similarity", ScalarType::Float32, s, 1.0);
@@ -48,9 +44,7 @@ void run_similarity(SimilarityOptions& o, CliContext& ctx) {
   write_output(ctx, o.f, cloud);
   double mean = 0.0;
   for (float v : s) mean += v;
-  Summary sum;
-  sum.add("input", "input", o.f.input);
-  sum.add("output", "output", o.f.output);
+  Summary sum = io_summary(o.f);
   sum.add("point", "reference point", static_cast<std::uint64_t>(o.point));
   sum.add("mean_similarity", "mean similarity", s.empty() ? 0.0 : mean / double(s.size()));
   print_report(ctx, rep, sum, "similarity");

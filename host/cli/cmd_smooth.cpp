@@ -11,16 +11,10 @@ namespace {
 void run_smooth(FilterOptions& o, CliContext& ctx) {
   o.resolve();
   PointCloud cloud = read_input(o);
-  DenoiseReport rep;
-  {
-    Progress prog(ctx);
-    o.params.progress = prog.callback();
-    rep = smooth(cloud, o.params);
-  }
+  const DenoiseReport rep =
+      run_with_progress(ctx, o.params.progress, [&] { return smooth(cloud, o.params); });
   write_output(ctx, o, cloud);
-  Summary s;
-  s.add("input", "input", o.input);
-  s.add("output", "output", o.output);
+  Summary s = io_summary(o);
   s.add("mcm_iterations", "MCM iterations", static_cast<std::uint64_t>(o.params.mcm_iterations));
   print_report(ctx, rep, s, "smooth");
 }

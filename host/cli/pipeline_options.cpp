@@ -243,4 +243,11 @@ void write_output(const CliContext& ctx, const FilterOptions& o, const PointClou
   print_dropped(ctx, write_cloud(o.output, cloud, wo));
 }
 
+Summary io_summary(const FilterOptions& o) {
+  Summary s;
+  s.add("input", "input", o.input);
+  s.add("output", "output", o.output);
+  return s;
+}
+
 }  // namespace simfilter::cli

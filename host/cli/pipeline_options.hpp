@@ -49,4 +49,16 @@ PointCloud read_input(const FilterOptions& o);
 /// Write the output atomically, refusing to overwrite the input; prints what was dropped.
 void write_output(const CliContext& ctx, const FilterOptions& o, const PointCloud& cloud);
 
+/// Run `filter` with the progress display handed to the library through `progress`; the
+/// display ends before the result is returned, so the report prints after it.
+template <class Filter>
+auto run_with_progress(const CliContext& ctx, ProgressFn& progress, Filter&& filter) {
+  Progress prog(ctx);
+  progress = prog.callback();
+  return filter();
+}
+
+/// The report lines every filtering command starts with: its input and output paths.
+Summary io_summary(const FilterOptions& o);
+
 }  // namespace simfilter::cli
