@@ -9,6 +9,14 @@
 #define WG_SIZE 64
 #endif
 
+/* Neighbour ls's normal, flipped to the side of n (normals are unoriented for the frame). */
+inline sf_vec3 sf_normal_facing(__global const float* nx, __global const float* ny,
+                                __global const float* nz, uint ls, sf_vec3 n) {
+  sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
+  if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
+  return q;
+}
+
 /* First half: the covariance of each point's neighbour normals into m (sf_store_sym3, stride >=
  * count, a multiple of 16; work-items count .. stride - 1 write the zero padding). Normals and
  * flags are read at s - base (window). Isolated points store zero. */
@@ -43,15 +51,13 @@ __kernel void frames_moments(uint first, uint count, uint stride, uint base,
   if (k < SF_BALL_CACHE) { /* both passes over the collected members, in canonical order */
     for (uint j = 0; j < k; ++j) {
       uint ls = ball[j];
-      sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
-      if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
+      sf_vec3 q = sf_normal_facing(nx, ny, nz, ls, n);
       sum = sf_add(sum, q);
     }
     sf_vec3 m = sf_scale(sum, inv);
     for (uint j = 0; j < k; ++j) {
       uint ls = ball[j];
-      sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
-      if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
+      sf_vec3 q = sf_normal_facing(nx, ny, nz, ls, n);
       C = sf_sym3_add_outer(C, sf_sub(q, m));
     }
   } else { /* a ball larger than the cache: scan the cells twice */
@@ -60,8 +66,7 @@ __kernel void frames_moments(uint first, uint count, uint stride, uint base,
         uint ls = s - base;
         if (flags_in[ls] & SF_FLAG_ISOLATED) continue;
         if (!(sf_dist2(p.x, p.y, p.z, px[ls], py[ls], pz[ls]) <= r2)) continue;
-        sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
-        if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
+        sf_vec3 q = sf_normal_facing(nx, ny, nz, ls, n);
         sum = sf_add(sum, q);
       }
     }
@@ -71,8 +76,7 @@ __kernel void frames_moments(uint first, uint count, uint stride, uint base,
         uint ls = s - base;
         if (flags_in[ls] & SF_FLAG_ISOLATED) continue;
         if (!(sf_dist2(p.x, p.y, p.z, px[ls], py[ls], pz[ls]) <= r2)) continue;
-        sf_vec3 q = sf_v3(nx[ls], ny[ls], nz[ls]);
-        if (sf_dot(q, n) < 0.0f) q = sf_scale(q, -1.0f);
+        sf_vec3 q = sf_normal_facing(nx, ny, nz, ls, n);
         C = sf_sym3_add_outer(C, sf_sub(q, m));
       }
     }
