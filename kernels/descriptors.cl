@@ -54,6 +54,17 @@ inline float sf_rbf(float ua, float ub, float wa, float wb, float inv2s2) {
   return SF_EXP(-((da * da + db * db) * inv2s2));
 }
 
+/* Adds sample smp's kernel weight at every grid node to sw and its weighted value to swh. */
+inline void sf_splat(sf_sample smp, const float *node, float inv2s2, float *sw, float *swh) {
+  for (int j = 0; j < GRID; ++j)
+    for (int ii = 0; ii < GRID; ++ii) {
+      float w = sf_rbf(smp.a, smp.b, node[ii], node[j], inv2s2);
+      int k = SF_NODE(ii, j, GRID);
+      sw[k] = sw[k] + w;
+      swh[k] = swh[k] + w * smp.h;
+    }
+}
+
 /* spacing = 2r / G; node i at -r + (i + 0.5) * spacing along t1 (t2 for j). */
 __kernel void descriptors(uint first, uint count, uint base, __global const float *sx,
                           __global const float *sy, __global const float *sz, SF_TREE_ARGS,
@@ -170,13 +181,7 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
         for (uint q = 0; q < nb; ++q) {
           sf_sample smp =
               sf_make_sample(ball[q], ps, n, t1, t2, value, sx, sy, sz, vx, vy, vz, px, py, pz);
-          for (int j = 0; j < GRID; ++j)
-            for (int ii = 0; ii < GRID; ++ii) {
-              float w = sf_rbf(smp.a, smp.b, node[ii], node[j], inv2s2);
-              int k = SF_NODE(ii, j, GRID);
-              sw[k] = sw[k] + w;
-              swh[k] = swh[k] + w * smp.h;
-            }
+          sf_splat(smp, node, inv2s2, sw, swh);
         }
 #endif
       } else {
@@ -186,13 +191,7 @@ __kernel void descriptors(uint first, uint count, uint base, __global const floa
             if (!(sf_dist2(ps.x, ps.y, ps.z, sx[ls], sy[ls], sz[ls]) <= r2)) continue;
             sf_sample smp =
                 sf_make_sample(ls, ps, n, t1, t2, value, sx, sy, sz, vx, vy, vz, px, py, pz);
-            for (int j = 0; j < GRID; ++j)
-              for (int ii = 0; ii < GRID; ++ii) {
-                float w = sf_rbf(smp.a, smp.b, node[ii], node[j], inv2s2);
-                int k = SF_NODE(ii, j, GRID);
-                sw[k] = sw[k] + w;
-                swh[k] = swh[k] + w * smp.h;
-              }
+            sf_splat(smp, node, inv2s2, sw, swh);
           }
         }
       }
