@@ -13,12 +13,8 @@ namespace fs = std::filesystem;
 using simfilter_test::run_cli;
 
 namespace {
-std::string slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using simfilter_test::slurp;
+
 std::string q(const std::string& s) {
   return "'" + s + "'";
 }

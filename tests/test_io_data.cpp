@@ -28,16 +28,8 @@ using namespace simfilter;
 
 namespace {
 
-std::string tmp(const std::string& name) {
-  return (fs::path(simfilter_test::temp_dir()) / name).string();
-}
-
-std::string slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using simfilter_test::slurp;
+using simfilter_test::tmp;
 
 /// Positions bit for bit (NaN equal to NaN) and every attribute byte for byte.
 void expect_same_values(const PointCloud& a, const PointCloud& b, bool same_types = true) {

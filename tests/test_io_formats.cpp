@@ -19,16 +19,8 @@ using namespace simfilter;
 
 namespace {
 
-std::string tmp(const std::string& name) {
-  return (fs::path(simfilter_test::temp_dir()) / name).string();
-}
-
-std::string slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using simfilter_test::slurp;
+using simfilter_test::tmp;
 
 void spit(const std::string& p, const std::string& s) {
   std::ofstream(p, std::ios::binary) << s;

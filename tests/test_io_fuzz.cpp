@@ -16,6 +16,8 @@ using namespace simfilter;
 
 namespace {
 
+using simfilter_test::slurp;
+
 PointCloud small_cloud() {
   std::vector<double> x, y, z;
   for (int i = 0; i < 12; ++i) {
@@ -31,13 +33,6 @@ PointCloud small_cloud() {
   for (std::size_t i = 0; i < c.size(); ++i) a.set(i, 100.0 * i);
   c.attributes.push_back(a);
   return c;
-}
-
-std::string slurp(const std::string& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
 }
 
 /// Reads `bytes` saved as `path`; true when it read, false on IoError; fails on anything else.

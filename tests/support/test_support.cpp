@@ -8,7 +8,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
+#include <sstream>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -58,6 +60,17 @@ std::string temp_dir() {
   fs::path p = fs::path(g_root.path) / ("t" + std::to_string(g_counter++));
   fs::create_directories(p);
   return p.string();
+}
+
+std::string tmp(const std::string& name) {
+  return (fs::path(temp_dir()) / name).string();
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
 }
 
 int run_cli(const std::string& args, std::string* output) {

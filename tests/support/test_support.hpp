@@ -14,6 +14,11 @@ bool has_data(const std::string& rel);
 
 /// A fresh empty folder under the system temp dir, removed at process exit.
 std::string temp_dir();
+/// Path of a file called `name` in a fresh temp_dir().
+std::string tmp(const std::string& name);
+
+/// The whole file's bytes ("" if it cannot be opened).
+std::string slurp(const std::string& path);
 
 /// Run the simfilter CLI with the given argument string; returns the exit code and captures
 /// stdout+stderr into *output.
