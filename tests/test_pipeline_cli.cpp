@@ -22,19 +22,8 @@ namespace fs = std::filesystem;
 
 // A noisy cube with a colour and a label column, written as binary PLY.
 std::string write_input(const std::string& dir, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::uniform_int_distribution<int> face(0, 5);
-  std::normal_distribution<double> g(0.0, 0.01);
   std::vector<double> x, y, z;
-  for (int i = 0; i < 3000; ++i) {
-    const int f = face(rng);
-    double p[3] = {u(rng), u(rng), u(rng)};
-    p[f / 2] = (f % 2) ? 1.0 : -1.0;
-    x.push_back(p[0] + g(rng));
-    y.push_back(p[1] + g(rng));
-    z.push_back(p[2] + g(rng));
-  }
+  simfilter_test::noisy_cube(3000, 0.01, seed, x, y, z);
   PointCloud c = make_cloud(x, y, z);
   Attribute label{"label", ScalarType::Int32, {}};
   label.bytes.resize(c.size() * 4);

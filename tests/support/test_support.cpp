@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
+#include <random>
 #include <sstream>
 #include <vector>
 
@@ -71,6 +72,22 @@ std::string slurp(const std::string& path) {
   std::stringstream s;
   s << f.rdbuf();
   return s.str();
+}
+
+void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<double>& x,
+                std::vector<double>& y, std::vector<double>& z) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> face(0, 5);
+  std::normal_distribution<double> g(0.0, sigma);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int f = face(rng);
+    double p[3] = {u(rng), u(rng), u(rng)};
+    p[f / 2] = (f % 2) ? 1.0 : -1.0;
+    x.push_back(p[0] + g(rng));
+    y.push_back(p[1] + g(rng));
+    z.push_back(p[2] + g(rng));
+  }
 }
 
 int run_cli(const std::string& args, std::string* output) {

@@ -1,7 +1,9 @@
 // test_support.hpp: helpers shared by the tests (data folder, temporary folders, running the CLI).
 #pragma once
+#include <cstddef>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace simfilter_test {
 
@@ -19,6 +21,11 @@ std::string tmp(const std::string& name);
 
 /// The whole file's bytes ("" if it cannot be opened).
 std::string slurp(const std::string& path);
+
+/// n noisy samples of the surface of the cube [-1, 1]^3 (Gaussian noise sigma in length units,
+/// fixed seed), appended to x, y, z.
+void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<double>& x,
+                std::vector<double>& y, std::vector<double>& z);
 
 /// Run the simfilter CLI with the given argument string; returns the exit code and captures
 /// stdout+stderr into *output.
