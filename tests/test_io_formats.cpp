@@ -375,3 +375,25 @@ TEST(Empty, ZeroPointCloudRoundTripsInEveryFormat) {
     EXPECT_EQ(read_cloud(p).size(), 0u);
   }
 }
+
+// PointCloud::put replaces an attribute of the same name where it stands, else appends.
+TEST(PointCloudApi, PutReplacesInPlaceOrAppends) {
+  PointCloud c;
+  c.resize(2);
+  for (const char* name : {"a", "b"}) {
+    Attribute at;
+    at.name = name;
+    at.type = ScalarType::Float32;
+    at.bytes.resize(2 * sizeof(float));
+    c.put(std::move(at));
+  }
+  Attribute again;
+  again.name = "a";
+  again.type = ScalarType::UInt8;
+  again.bytes = {7, 9};
+  EXPECT_EQ(c.put(std::move(again)).get(1), 9.0);
+  ASSERT_EQ(c.attributes.size(), 2u);
+  EXPECT_EQ(c.attributes[0].name, "a");
+  EXPECT_EQ(c.attributes[0].type, ScalarType::UInt8);
+  EXPECT_EQ(c.attributes[1].name, "b");
+}

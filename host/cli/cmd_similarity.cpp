@@ -23,10 +23,7 @@ void set_attribute(PointCloud& c, const std::string& name, ScalarType type,
   a.type = type;
   a.bytes.resize(c.size() * scalar_size(type));
   for (std::size_t i = 0; i < c.size(); ++i) a.set(i, scale * v[i]);
-  if (Attribute* old = c.find(name))
-    *old = std::move(a);
-  else
-    c.attributes.push_back(std::move(a));
+  c.put(std::move(a));
 }
 
 void run_similarity(SimilarityOptions& o, CliContext& ctx) {

@@ -175,6 +175,12 @@ const Attribute* PointCloud::find(const std::string& name) const {
   return nullptr;
 }
 
+Attribute& PointCloud::put(Attribute a) {
+  if (Attribute* old = find(a.name)) return *old = std::move(a);
+  attributes.push_back(std::move(a));
+  return attributes.back();
+}
+
 void PointCloud::resize(std::size_t n) {
   x.resize(n, 0.f);
   y.resize(n, 0.f);

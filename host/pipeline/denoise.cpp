@@ -9,6 +9,7 @@
 #include <simfilter/denoise.hpp>
 #include <simfilter/error.hpp>
 #include <sstream>
+#include <type_traits>
 
 #include "common/sf_morton.h"
 #include "pipeline/stages.hpp"
@@ -418,29 +419,17 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   return steps;
 }
 
-void add_float_attribute(PointCloud& cloud, const std::string& name, const std::vector<float>& v) {
+// An attribute holding v as it is stored: float32 or uint32.
+template <class T>
+void add_attribute(PointCloud& cloud, const std::string& name, const std::vector<T>& v) {
+  static_assert(std::is_same<T, float>::value || std::is_same<T, std::uint32_t>::value,
+                "dump fields are float32 or uint32");
   Attribute a;
   a.name = name;
-  a.type = ScalarType::Float32;
-  a.bytes.resize(v.size() * sizeof(float));
+  a.type = std::is_same<T, float>::value ? ScalarType::Float32 : ScalarType::UInt32;
+  a.bytes.resize(v.size() * sizeof(T));
   std::memcpy(a.bytes.data(), v.data(), a.bytes.size());
-  if (Attribute* old = cloud.find(name))
-    *old = std::move(a);
-  else
-    cloud.attributes.push_back(std::move(a));
-}
-
-void add_uint_attribute(PointCloud& cloud, const std::string& name,
-                        const std::vector<std::uint32_t>& v) {
-  Attribute a;
-  a.name = name;
-  a.type = ScalarType::UInt32;
-  a.bytes.resize(v.size() * sizeof(std::uint32_t));
-  std::memcpy(a.bytes.data(), v.data(), a.bytes.size());
-  if (Attribute* old = cloud.find(name))
-    *old = std::move(a);
-  else
-    cloud.attributes.push_back(std::move(a));
+  cloud.put(std::move(a));
 }
 
 // Per-point fields of the last pass as extra attributes (0 for invalid points).
@@ -453,38 +442,38 @@ void write_dump(PointCloud& cloud, const Buffers& b, const ValidPoints& v, const
     return out;
   };
   if (dump.smooth) {
-    add_float_attribute(cloud, "smooth_x", field(b.sx, cloud.origin[0]));
-    add_float_attribute(cloud, "smooth_y", field(b.sy, cloud.origin[1]));
-    add_float_attribute(cloud, "smooth_z", field(b.sz, cloud.origin[2]));
+    add_attribute(cloud, "smooth_x", field(b.sx, cloud.origin[0]));
+    add_attribute(cloud, "smooth_y", field(b.sy, cloud.origin[1]));
+    add_attribute(cloud, "smooth_z", field(b.sz, cloud.origin[2]));
   }
   if (dump.height) {
-    add_float_attribute(cloud, "v_x", field(b.vx, 0.0));
-    add_float_attribute(cloud, "v_y", field(b.vy, 0.0));
-    add_float_attribute(cloud, "v_z", field(b.vz, 0.0));
+    add_attribute(cloud, "v_x", field(b.vx, 0.0));
+    add_attribute(cloud, "v_y", field(b.vy, 0.0));
+    add_attribute(cloud, "v_z", field(b.vz, 0.0));
   }
   if (dump.normal) {
-    add_float_attribute(cloud, "n_x", field(b.nx, 0.0));
-    add_float_attribute(cloud, "n_y", field(b.ny, 0.0));
-    add_float_attribute(cloud, "n_z", field(b.nz, 0.0));
+    add_attribute(cloud, "n_x", field(b.nx, 0.0));
+    add_attribute(cloud, "n_y", field(b.ny, 0.0));
+    add_attribute(cloud, "n_z", field(b.nz, 0.0));
   }
   if (dump.tangent) {
-    add_float_attribute(cloud, "t1_x", field(b.t1x, 0.0));
-    add_float_attribute(cloud, "t1_y", field(b.t1y, 0.0));
-    add_float_attribute(cloud, "t1_z", field(b.t1z, 0.0));
+    add_attribute(cloud, "t1_x", field(b.t1x, 0.0));
+    add_attribute(cloud, "t1_y", field(b.t1y, 0.0));
+    add_attribute(cloud, "t1_z", field(b.t1z, 0.0));
   }
   if (dump.descriptor) {
     const std::size_t gg = static_cast<std::size_t>(b.grid) * static_cast<std::size_t>(b.grid);
     for (std::size_t c = 0; c < gg; ++c) {
       std::vector<float> out(n, 0.f);
       for (std::size_t k = 0; k < b.n; ++k) out[v.index[b.input_index[k]]] = b.desc[k * gg + c];
-      add_float_attribute(cloud, "desc_" + std::to_string(c), out);
+      add_attribute(cloud, "desc_" + std::to_string(c), out);
     }
   }
-  if (dump.weight_sum) add_float_attribute(cloud, "weight_sum", field(b.wsum, 0.0));
+  if (dump.weight_sum) add_attribute(cloud, "weight_sum", field(b.wsum, 0.0));
   if (dump.candidates) {
     std::vector<std::uint32_t> out(n, 0);
     for (std::size_t k = 0; k < b.n; ++k) out[v.index[b.input_index[k]]] = b.ncand[k];
-    add_uint_attribute(cloud, "candidate_count", out);
+    add_attribute(cloud, "candidate_count", out);
   }
 }
 

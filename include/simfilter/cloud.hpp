@@ -78,6 +78,8 @@ struct PointCloud {
   double absolute(std::size_t i, int axis) const;
   Attribute* find(const std::string& name);
   const Attribute* find(const std::string& name) const;
+  /// Store a: replaces the attribute of the same name in place, or appends it.
+  Attribute& put(Attribute a);
   /// Resize the position arrays and every attribute to n points (new entries zero).
   void resize(std::size_t n);
   /// Recompute origin as the centre of the finite points' bounding box and re-express x, y, z.
