@@ -243,7 +243,8 @@ class OpenCLBackend final : public StageBackend {
     const std::size_t gg = static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid);
     if (b.desc.size() < n * gg) throw ComputeError("similarity: descriptors missing");
     const float inv_s2 = 1.0f / (p.sigma * p.sigma);
-    const std::string opts = "-DGRID=" + std::to_string(p.grid);
+    const std::string opts =
+        "-DGRID=" + std::to_string(p.grid) + " -DSF_SIM_TILE=" + std::to_string(kSimilarityTile);
     const cl_int search = p.search;
     for (const Batch& bt : plan(tree, search, gg * sizeof(float), sizeof(float))) {
       const TreeBuffers tb = tree_for(t, bt);
@@ -264,13 +265,15 @@ class OpenCLBackend final : public StageBackend {
       auto ox = out_to(b.ox, bt), oy = out_to(b.oy, bt), oz = out_to(b.oz, bt),
            ws = out_to(b.wsum, bt);
       auto nc = out_to(b.ncand, bt);
-      // The kernel clamps its chunk reads to the window's last point.
-      const cl_uint last = static_cast<cl_uint>(desc.size() / gg) - 1;
+      // One work-item per tile of up to kSimilarityTile points of one cell (shared candidates).
+      const std::vector<cl_uint> tl = cell_tiles(tree, bt, kSimilarityTile);
+      const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
+      auto tiles = ctx_->upload(tl);
       Kernel k = kernel("similarity.cl", opts, "similarity");
-      Args(k) << bt.first << bt.count << bt.base << sx << sy << sz << tb << search << inv_s2 << desc
-              << last << hx << hy << hz << fl << px << py << pz << nx << ny << nz << tx << ty << tz
-              << ox << oy << oz << ws << nc;
-      launch(k, bt.count);
+      Args(k) << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base) << bt.base << sx << sy
+              << sz << tb << search << inv_s2 << desc << hx << hy << hz << fl << px << py << pz
+              << nx << ny << nz << tx << ty << tz << ox << oy << oz << ws << nc;
+      launch(k, ntiles);
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);
       fetch(oz, b.oz.data() + bt.first, bt.count);
@@ -316,6 +319,26 @@ class OpenCLBackend final : public StageBackend {
   void launch(const Kernel& k, std::size_t count) {
     device_seconds_ += ctx_->run(k, count, local_);
   }
+
+  // The tiles of a batch for the tiled kernels: each of its cells split into runs of at most
+  // `tile` consecutive points, as (batch index of the first point, count, cell index).
+  static std::vector<cl_uint> cell_tiles(const Octree& tree, const Batch& bt, std::uint32_t tile) {
+    const auto& start = tree.cell_start();
+    const auto& count = tree.cell_count();
+    std::vector<cl_uint> tiles;
+    tiles.reserve(3 * (bt.count / tile + 1) * 2);
+    auto c = static_cast<std::size_t>(std::lower_bound(start.begin(), start.end(), bt.first) -
+                                      start.begin());
+    for (; c < start.size() && start[c] < bt.first + bt.count; ++c)
+      for (std::uint32_t j = 0; j < count[c]; j += tile) {
+        tiles.push_back(start[c] - bt.first + j);
+        tiles.push_back(std::min(tile, count[c] - j));
+        tiles.push_back(static_cast<cl_uint>(c));
+      }
+    return tiles;
+  }
+  // Points per similarity tile (SF_SIM_TILE of kernels/similarity.cl: 8 or 16).
+  static constexpr std::uint32_t kSimilarityTile = 16;
 
   // The tree of a ball stage: the kernels keep the slot ranges of at most 3 cells per axis
   // (sf_ball_cells), which the octree's level choice (cell edge > r with a margin) guarantees.
