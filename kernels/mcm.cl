@@ -137,6 +137,44 @@ __kernel void mcm_moments(uint first, uint count, uint base, __global const floa
   sf_store_sym3(mom + (size_t)3 * count, count, g, M);
 }
 
+/* mcm_moments for the unweighted, untapered step (the default), a tile of up to 16 points of one
+ * cell per work-item on float16 lanes (sf_tile_ball_sums: the same bits as mcm_moments). tiles:
+ * three entries per tile, the batch index of its first point (its points are consecutive), its
+ * point count and its cell-table index. Points at window slot g + off (off = first - base). */
+__kernel void mcm_moments_tiles(uint count, uint ntiles, __global const uint* tiles, uint off,
+                                uint base, __global const float* px, __global const float* py,
+                                __global const float* pz, SF_TREE_ARGS, float r,
+                                __global float* mom, __global uchar* iso, __global uchar* flags) {
+  uint t = get_global_id(0);
+  if (t >= ntiles) return;
+  const float r2 = r * r; /* as the host computes it */
+  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
+  uint ls[SF_TILE];
+  for (uint l = 0; l < SF_TILE; ++l) ls[l] = g0 + off + (l < n ? l : 0u);
+  sf_tile_sums b =
+      sf_tile_ball_sums(ls, n, home, r, r2, px, py, pz, base, grid_min_x, grid_min_y, grid_min_z,
+                        grid_inv_cell, grid_dim, cell_start, cell_count, cell_nbr);
+  int k[SF_TILE];
+  float o[9][SF_TILE];
+  vstore16(b.k, 0, k);
+  vstore16(b.mx, 0, o[0]);
+  vstore16(b.my, 0, o[1]);
+  vstore16(b.mz, 0, o[2]);
+  vstore16(b.a00, 0, o[3]);
+  vstore16(b.a01, 0, o[4]);
+  vstore16(b.a02, 0, o[5]);
+  vstore16(b.a11, 0, o[6]);
+  vstore16(b.a12, 0, o[7]);
+  vstore16(b.a22, 0, o[8]);
+  for (uint l = 0; l < n; ++l) {
+    const uint g = g0 + l;
+    const int isolated = (uint)k[l] < SF_MIN_BALL;
+    for (int j = 0; j < 9; ++j) mom[(size_t)j * count + g] = isolated ? 0.0f : o[j][l];
+    iso[g] = (uchar)isolated;
+    if (isolated) flags[g] = (uchar)(flags[g] | SF_FLAG_ISOLATED_MCM);
+  }
+}
+
 /* Second half: each point moved along the smallest eigenvector n of M by <m, n> (its projection
  * on the regression plane), or kept where iso != 0. One work-item per 16 points: the eigen
  * solver runs on float16 lanes (sf_eig_sym3_raw_f16, the scalar operations lane by lane), the

@@ -101,10 +101,22 @@ class OpenCLBackend final : public StageBackend {
       // eigen solve and projection, 16 points per work-item on float16 lanes.
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(bt.count) * 9, CL_MEM_READ_WRITE);
       auto iso = ctx_->buffer<cl_uchar>(bt.count, CL_MEM_READ_WRITE);
-      Kernel k = kernel("mcm.cl", "", "mcm_moments");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << weighted << w
-              << inv_shell << mom << iso << fl;
-      launch(k, bt.count);
+      if (!weighted && !(inv_shell > 0.0f)) {
+        // The default step: tiles of up to 16 points of one cell, one per work-item, their
+        // ball sums on vector lanes over the shared candidates (same bits as mcm_moments).
+        const std::vector<cl_uint> tl = cell_tiles(tree, bt, kMcmTile);
+        const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
+        auto tiles = ctx_->upload(tl);
+        Kernel k = kernel("mcm.cl", "", "mcm_moments_tiles");
+        Args(k) << bt.count << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base)
+                << bt.base << x << y << z << tb << p.radius << mom << iso << fl;
+        launch(k, ntiles);
+      } else {
+        Kernel k = kernel("mcm.cl", "", "mcm_moments");
+        Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << weighted << w
+                << inv_shell << mom << iso << fl;
+        launch(k, bt.count);
+      }
       Kernel kp = kernel("mcm.cl", "", "mcm_project");
       Args(kp) << bt.count << static_cast<cl_uint>(bt.first - bt.base) << x << y << z << mom << iso
                << sx << sy << sz;
@@ -337,6 +349,8 @@ class OpenCLBackend final : public StageBackend {
       }
     return tiles;
   }
+  // Points per MCM tile (SF_TILE of kernels/common/sf_block.h: the lanes of a float16).
+  static constexpr std::uint32_t kMcmTile = 16;
   // Points per similarity tile (SF_SIM_TILE of kernels/similarity.cl: 8 or 16).
   static constexpr std::uint32_t kSimilarityTile = 16;
 

@@ -215,6 +215,135 @@ inline sf_sym3 sf_pca_cov(sf_vec3 p, const sf_cells* cl, __global const float* p
   return sf_sym3_scale(M, inv);
 }
 
+/* Points per tile of the tiled ball sums: the lanes of a float16. */
+#define SF_TILE 16
+/* Candidates kept by a tile's first pass (those in some lane's ball) for its second pass; a
+ * tile with more scans the cells again. */
+#ifndef SF_TILE_LIST
+#define SF_TILE_LIST 256
+#endif
+
+/* Smallest and largest of 16 floats (finite positions). */
+inline float sf_min16(const float* v) {
+  float m = v[0];
+  for (int l = 1; l < SF_TILE; ++l) m = v[l] < m ? v[l] : m;
+  return m;
+}
+inline float sf_max16(const float* v) {
+  float m = v[0];
+  for (int l = 1; l < SF_TILE; ++l) m = v[l] > m ? v[l] : m;
+  return m;
+}
+
+/* Ball sums of a tile: up to 16 points of one octree cell on float16 lanes. k: the ball count,
+ * (mx, my, mz): the centroid offset m = sum(q - p) / k, a..: the centred covariance
+ * sum(((q - p) - m) ((q - p) - m)^T) / k, lane by lane the operations of sf_pca_cov and of the
+ * unweighted mcm_moments in the same order (members in canonical order, masked terms selected
+ * away, never added as zero), so every lane equals the scalar result bit for bit. */
+typedef struct {
+  int16 k;
+  float16 mx, my, mz, a00, a01, a02, a11, a12, a22;
+} sf_tile_sums;
+
+/* The tile's points are window slots ls[0 .. n), 1 <= n <= 16, all in cell home of the table
+ * (whose coordinates are those of the points); lanes n .. 15 repeat point 0. The candidates are
+ * the cells of the union of the lanes' ball boxes (sf_ball_box: a box inside the 3x3x3 block
+ * around home, cell coordinates monotone in the position), walked in canonical order: a lane
+ * meets its own members in its own box order, and the other candidates fail its distance test. */
+inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r, float r2,
+                                      __global const float* px, __global const float* py,
+                                      __global const float* pz, uint base, float gx, float gy,
+                                      float gz, float inv_cell, uint dim,
+                                      __global const uint* cell_start,
+                                      __global const uint* cell_count,
+                                      __global const uint* cell_nbr) {
+  float tx[SF_TILE], ty[SF_TILE], tz[SF_TILE];
+  for (uint l = 0; l < SF_TILE; ++l) {
+    uint s = ls[l < n ? l : 0u];
+    tx[l] = px[s];
+    ty[l] = py[s];
+    tz[l] = pz[s];
+  }
+  const float16 x = vload16(0, tx), y = vload16(0, ty), z = vload16(0, tz);
+  /* The union box: the lanes' extreme positions give its bounds (rounding and sf_cell_coord
+   * are monotone), clamped to the block around home that holds every lane's box. */
+  const float rr = fabs(r) * (1.0f + 9.5367431640625e-07f);
+  const int hx = (int)sf_cell_coord(tx[0], gx, inv_cell, dim);
+  const int hy = (int)sf_cell_coord(ty[0], gy, inv_cell, dim);
+  const int hz = (int)sf_cell_coord(tz[0], gz, inv_cell, dim);
+  const int x0 = max(hx - 1, (int)sf_cell_coord(sf_min16(tx) - rr, gx, inv_cell, dim));
+  const int x1 = min(hx + 1, (int)sf_cell_coord(sf_max16(tx) + rr, gx, inv_cell, dim));
+  const int y0 = max(hy - 1, (int)sf_cell_coord(sf_min16(ty) - rr, gy, inv_cell, dim));
+  const int y1 = min(hy + 1, (int)sf_cell_coord(sf_max16(ty) + rr, gy, inv_cell, dim));
+  const int z0 = max(hz - 1, (int)sf_cell_coord(sf_min16(tz) - rr, gz, inv_cell, dim));
+  const int z1 = min(hz + 1, (int)sf_cell_coord(sf_max16(tz) + rr, gz, inv_cell, dim));
+  __global const uint* nbr = cell_nbr + (size_t)home * 27u;
+  uint list[SF_TILE_LIST];
+  uint nl = 0;
+  sf_tile_sums t;
+  t.k = (int16)0;
+  float16 sx = (float16)0.0f, sy = (float16)0.0f, sz = (float16)0.0f;
+  for (int cz = z0; cz <= z1; ++cz)
+    for (int cy = y0; cy <= y1; ++cy)
+      for (int cx = x0; cx <= x1; ++cx) {
+        uint ci = nbr[(cz - hz + 1) * 9 + (cy - hy + 1) * 3 + (cx - hx + 1)];
+        if (ci == SF_NO_CELL) continue;
+        const uint s1 = cell_start[ci] + cell_count[ci];
+        for (uint s = cell_start[ci]; s < s1; ++s) {
+          const uint q = s - base;
+          const float qx = px[q], qy = py[q], qz = pz[q];
+          /* sf_dist2(p, q) and sf_sub(q, p), lane by lane */
+          const float16 dx = x - qx, dy = y - qy, dz = z - qz;
+          const int16 in = dx * dx + dy * dy + dz * dz <= r2;
+          if (!any(in)) continue;
+          list[min(nl, (uint)SF_TILE_LIST - 1u)] = q;
+          ++nl;
+          t.k -= in; /* true is -1 */
+          sx = select(sx, sx + (qx - x), in);
+          sy = select(sy, sy + (qy - y), in);
+          sz = select(sz, sz + (qz - z), in);
+        }
+      }
+  const float16 inv = 1.0f / convert_float16(t.k);
+  t.mx = sx * inv;
+  t.my = sy * inv;
+  t.mz = sz * inv;
+  float16 a00 = (float16)0.0f, a01 = a00, a02 = a00, a11 = a00, a12 = a00, a22 = a00;
+#define SF_TILE_OUTER(Q)                                                            \
+  {                                                                                 \
+    const float qx = px[Q], qy = py[Q], qz = pz[Q];                                 \
+    const float16 dx = x - qx, dy = y - qy, dz = z - qz;                            \
+    const int16 in = dx * dx + dy * dy + dz * dz <= r2;                             \
+    const float16 ex = (qx - x) - t.mx, ey = (qy - y) - t.my, ez = (qz - z) - t.mz; \
+    a00 = select(a00, a00 + ex * ex, in);                                           \
+    a01 = select(a01, a01 + ex * ey, in);                                           \
+    a02 = select(a02, a02 + ex * ez, in);                                           \
+    a11 = select(a11, a11 + ey * ey, in);                                           \
+    a12 = select(a12, a12 + ey * ez, in);                                           \
+    a22 = select(a22, a22 + ez * ez, in);                                           \
+  }
+  if (nl <= SF_TILE_LIST) {
+    for (uint j = 0; j < nl; ++j) SF_TILE_OUTER(list[j])
+  } else { /* more candidates than the list holds: scan the cells again */
+    for (int cz = z0; cz <= z1; ++cz)
+      for (int cy = y0; cy <= y1; ++cy)
+        for (int cx = x0; cx <= x1; ++cx) {
+          uint ci = nbr[(cz - hz + 1) * 9 + (cy - hy + 1) * 3 + (cx - hx + 1)];
+          if (ci == SF_NO_CELL) continue;
+          const uint s1 = cell_start[ci] + cell_count[ci];
+          for (uint s = cell_start[ci]; s < s1; ++s) SF_TILE_OUTER(s - base)
+        }
+  }
+#undef SF_TILE_OUTER
+  t.a00 = a00 * inv;
+  t.a01 = a01 * inv;
+  t.a02 = a02 * inv;
+  t.a11 = a11 * inv;
+  t.a12 = a12 * inv;
+  t.a22 = a22 * inv;
+  return t;
+}
+
 /* PCA normal of the ball around p: the smallest eigenvector of sf_pca_cov, or (0, 0, 1) and
  * ok = 0 when the ball holds fewer than SF_MIN_BALL points. */
 inline sf_vec3 sf_pca_normal(sf_vec3 p, const sf_cells* cl, __global const float* px,

@@ -1,0 +1,80 @@
+// test_opencl_tiles.cpp: the tiled ball kernels (up to 16 points of a cell per work-item, their
+// sums on vector lanes) give the reference's bits where the tiling has its own code paths: cells
+// of more than one tile, tiles whose shared candidate list overflows, balls larger than the
+// per-point member cache, isolated points, and points on the grid's border.
+#include <cstring>
+
+#include "test_opencl_support.hpp"
+
+namespace {
+
+using namespace ocl_test;
+using simfilter::Octree;
+
+// A noisy cube surface, a dense clump (balls of ~600 points: past both the member cache and the
+// tile's candidate list), and scattered points far from everything (isolated balls).
+Cloud clumped_cloud(std::uint32_t seed) {
+  Cloud c = noisy_cube(6000, 0.0087f, seed);
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> clump(0.0f, 0.01f);
+  for (int k = 0; k < 600; ++k) {
+    c.x.push_back(0.5f + clump(rng));
+    c.y.push_back(0.1f + clump(rng));
+    c.z.push_back(-0.2f + clump(rng));
+  }
+  std::uniform_real_distribution<float> far(2.0f, 3.0f);
+  for (int k = 0; k < 40; ++k) {
+    c.x.push_back(far(rng));
+    c.y.push_back(far(rng));
+    c.z.push_back(far(rng));
+  }
+  return c;
+}
+
+void expect_same(const std::vector<float>& a, const std::vector<float>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  std::size_t diff = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) diff += std::memcmp(&a[k], &b[k], sizeof(float)) != 0;
+  EXPECT_EQ(diff, 0u) << what << ": points whose bits differ";
+}
+
+TEST(OpenCLTiles, TiledMcmStepsGiveTheReferenceBits) {
+  OCL_REQUIRE_DEVICE();
+  const std::uint32_t seed = 41;
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  const Cloud c = clumped_cloud(seed);
+  auto ref = simfilter::pipeline::make_reference_backend();
+  auto ocl = simfilter::pipeline::make_opencl_backend(shared_context());
+  StageParams sp;
+  sp.radius = simfilter::estimate_radius(c.x.data(), c.y.data(), c.z.data(), c.size(), 30);
+  Buffers b;
+  b.n = c.size();
+  b.px = b.sx = c.x;
+  b.py = b.sy = c.y;
+  b.pz = b.sz = c.z;
+  b.flags.assign(b.n, 0);
+  b.input_index.resize(b.n);
+  std::iota(b.input_index.begin(), b.input_index.end(), 0u);
+  Octree tree;
+  std::size_t largest_cell = 0, isolated = 0;
+  for (int it = 0; it < 3; ++it) {
+    tree.build(b.sx.data(), b.sy.data(), b.sz.data(), b.n, sp.radius, 1);
+    b.permute(tree.order());
+    for (auto k : tree.cell_count()) largest_cell = std::max<std::size_t>(largest_cell, k);
+    Buffers r = b, o = b;
+    ref->mcm_step(tree, sp, r);
+    ocl->mcm_step(tree, sp, o);
+    SCOPED_TRACE("step " + std::to_string(it));
+    expect_same(r.sx, o.sx, "x");
+    expect_same(r.sy, o.sy, "y");
+    expect_same(r.sz, o.sz, "z");
+    EXPECT_EQ(r.flags, o.flags);
+    b = r;
+  }
+  for (auto f : b.flags) isolated += (f & SF_FLAG_ISOLATED_MCM) != 0;
+  // The cloud exercises what it is meant to: cells of several tiles, isolated points.
+  EXPECT_GT(largest_cell, 256u);
+  EXPECT_GE(isolated, 30u);
+}
+
+}  // namespace
