@@ -84,6 +84,47 @@ __kernel void frames_moments(uint first, uint count, uint stride, uint base,
   sf_store_sym3(mom, stride, g, sf_sym3_scale(C, inv));
 }
 
+/* frames_moments for a tile of up to 16 points of one cell per work-item (sf_tile_normal_sums,
+ * the same bits). tiles: as normals_moments_tiles; work-item 0 also writes the padding. */
+__kernel void frames_moments_tiles(uint count, uint stride, uint ntiles, __global const uint* tiles,
+                                   uint off, uint base, __global const float* px,
+                                   __global const float* py, __global const float* pz, SF_TREE_ARGS,
+                                   float r, __global const float* nx, __global const float* ny,
+                                   __global const float* nz, __global const uchar* flags_in,
+                                   __global float* mom) {
+  uint t = get_global_id(0);
+  if (t == 0)
+    for (uint g = count; g < stride; ++g) sf_store_sym3(mom, stride, g, sf_sym3_zero());
+  if (t >= ntiles) return;
+  const float r2 = r * r; /* as the host computes it */
+  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
+  uint ls[SF_TILE];
+  float ux[SF_TILE], uy[SF_TILE], uz[SF_TILE];
+  for (uint l = 0; l < SF_TILE; ++l) {
+    ls[l] = g0 + off + (l < n ? l : 0u);
+    ux[l] = nx[ls[l]];
+    uy[l] = ny[ls[l]];
+    uz[l] = nz[ls[l]];
+  }
+  const sf_tile tl = sf_tile_load(ls, n, r, px, py, pz, grid_min_x, grid_min_y, grid_min_z,
+                                  grid_inv_cell, grid_dim);
+  sf_tile_sums c =
+      sf_tile_normal_sums(tl, vload16(0, ux), vload16(0, uy), vload16(0, uz), home, r2, px, py, pz,
+                          nx, ny, nz, flags_in, base, cell_start, cell_count, cell_nbr);
+  float o[6][SF_TILE];
+  vstore16(c.a00, 0, o[0]);
+  vstore16(c.a01, 0, o[1]);
+  vstore16(c.a02, 0, o[2]);
+  vstore16(c.a11, 0, o[3]);
+  vstore16(c.a12, 0, o[4]);
+  vstore16(c.a22, 0, o[5]);
+  for (uint l = 0; l < n; ++l) {
+    const uint g = g0 + l;
+    const int isolated = (flags_in[ls[l]] & SF_FLAG_ISOLATED) != 0;
+    for (int j = 0; j < 6; ++j) mom[(size_t)j * stride + g] = isolated ? 0.0f : o[j][l];
+  }
+}
+
 /* Second half, 16 points per work-item (eigen solves on float16 lanes): t1 from the largest
  * eigenvector, or the fallback tangent (isolated, or degenerate: flagged). Normals and input
  * flags at nx[off + g] (off = first - base), t1 and the output flags at g. */

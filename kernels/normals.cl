@@ -39,6 +39,48 @@ __kernel void normals_moments(uint first, uint count, uint stride, uint base,
   if (!ok) flags[g] = (uchar)(flags[g] | SF_FLAG_ISOLATED);
 }
 
+/* normals_moments for a tile of up to 16 points of one cell per work-item (sf_tile_ball_sums,
+ * the bits of sf_pca_cov). tiles: three entries per tile, the batch index of its first point
+ * (its points are consecutive), its point count and its cell-table index. Points at window slot
+ * g + off (off = first - base); work-item 0 also writes the padding count .. stride - 1. */
+__kernel void normals_moments_tiles(uint count, uint stride, uint ntiles,
+                                    __global const uint* tiles, uint off, uint base,
+                                    __global const float* px, __global const float* py,
+                                    __global const float* pz, SF_TREE_ARGS, float r,
+                                    __global float* m, __global uchar* ok_out,
+                                    __global uchar* flags) {
+  uint t = get_global_id(0);
+  if (t == 0)
+    for (uint g = count; g < stride; ++g) {
+      sf_store_sym3(m, stride, g, sf_sym3_zero());
+      ok_out[g] = (uchar)0;
+    }
+  if (t >= ntiles) return;
+  const float r2 = r * r; /* as the host computes it */
+  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
+  uint ls[SF_TILE];
+  for (uint l = 0; l < SF_TILE; ++l) ls[l] = g0 + off + (l < n ? l : 0u);
+  sf_tile_sums b =
+      sf_tile_ball_sums(ls, n, home, r, r2, px, py, pz, base, grid_min_x, grid_min_y, grid_min_z,
+                        grid_inv_cell, grid_dim, cell_start, cell_count, cell_nbr);
+  int k[SF_TILE];
+  float o[6][SF_TILE];
+  vstore16(b.k, 0, k);
+  vstore16(b.a00, 0, o[0]);
+  vstore16(b.a01, 0, o[1]);
+  vstore16(b.a02, 0, o[2]);
+  vstore16(b.a11, 0, o[3]);
+  vstore16(b.a12, 0, o[4]);
+  vstore16(b.a22, 0, o[5]);
+  for (uint l = 0; l < n; ++l) {
+    const uint g = g0 + l;
+    const int ok = (uint)k[l] >= SF_MIN_BALL;
+    for (int j = 0; j < 6; ++j) m[(size_t)j * stride + g] = ok ? o[j][l] : 0.0f;
+    ok_out[g] = (uchar)ok;
+    if (!ok) flags[g] = (uchar)(flags[g] | SF_FLAG_ISOLATED);
+  }
+}
+
 /* Second half, 16 points per work-item (eigen solves on float16 lanes): the smallest
  * eigenvector, oriented, or (0, 0, 1) where ok == 0. Positions at px[off + g]. */
 __kernel void normals_finish(uint count, uint stride, uint off, __global const float* px,

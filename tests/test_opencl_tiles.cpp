@@ -1,7 +1,7 @@
-// test_opencl_tiles.cpp: the tiled ball kernels (up to 16 points of a cell per work-item, their
-// sums on vector lanes) give the reference's bits where the tiling has its own code paths: cells
-// of more than one tile, tiles whose shared candidate list overflows, balls larger than the
-// per-point member cache, isolated points, and points on the grid's border.
+// test_opencl_tiles.cpp: the tiled ball kernels of MCM, normals and frames (up to 16 points of a
+// cell per work-item, their sums on vector lanes) give the reference's bits where the tiling has
+// its own code paths: cells of more than one tile, tiles whose shared candidate list overflows,
+// balls larger than the per-point member cache, isolated points, and points on the grid's border.
 #include <cstring>
 
 #include "test_opencl_support.hpp"
@@ -38,7 +38,7 @@ void expect_same(const std::vector<float>& a, const std::vector<float>& b, const
   EXPECT_EQ(diff, 0u) << what << ": points whose bits differ";
 }
 
-TEST(OpenCLTiles, TiledMcmStepsGiveTheReferenceBits) {
+TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   OCL_REQUIRE_DEVICE();
   const std::uint32_t seed = 41;
   SCOPED_TRACE("seed " + std::to_string(seed));
@@ -75,6 +75,29 @@ TEST(OpenCLTiles, TiledMcmStepsGiveTheReferenceBits) {
   // The cloud exercises what it is meant to: cells of several tiles, isolated points.
   EXPECT_GT(largest_cell, 256u);
   EXPECT_GE(isolated, 30u);
+
+  // The ball PCA of normals, then the normal covariance of frames, on the smoothed cloud.
+  tree.build(b.sx.data(), b.sy.data(), b.sz.data(), b.n, sp.radius, 1);
+  b.permute(tree.order());
+  for (auto* v : {&b.nx, &b.ny, &b.nz, &b.t1x, &b.t1y, &b.t1z}) v->assign(b.n, 0.f);
+  sp.orientation = simfilter::NormalOrientation::AwayFromCentroid;
+  Buffers rn = b, on = b;
+  ref->normals(tree, sp, rn);
+  ocl->normals(tree, sp, on);
+  expect_same(rn.nx, on.nx, "normal x");
+  expect_same(rn.ny, on.ny, "normal y");
+  expect_same(rn.nz, on.nz, "normal z");
+  EXPECT_EQ(rn.flags, on.flags) << "normals";
+  Buffers rf = rn, of = rn;
+  ref->frames(tree, sp, rf);
+  ocl->frames(tree, sp, of);
+  expect_same(rf.t1x, of.t1x, "t1 x");
+  expect_same(rf.t1y, of.t1y, "t1 y");
+  expect_same(rf.t1z, of.t1z, "t1 z");
+  EXPECT_EQ(rf.flags, of.flags) << "frames";
+  std::size_t no_frame = 0;
+  for (auto f : rn.flags) no_frame += (f & SF_FLAG_ISOLATED) != 0;
+  EXPECT_GE(no_frame, 30u) << "isolated balls in the normals stage";
 }
 
 }  // namespace

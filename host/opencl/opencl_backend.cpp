@@ -153,10 +153,14 @@ class OpenCLBackend final : public StageBackend {
       const cl_uint stride = (bt.count + 15u) / 16u * 16u;
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
       auto ok = ctx_->buffer<cl_uchar>(stride, CL_MEM_READ_WRITE);
-      Kernel k = kernel("normals.cl", "", "normals_moments");
-      Args(k) << bt.first << bt.count << stride << bt.base << x << y << z << tb << p.radius << mom
-              << ok << fl;
-      launch(k, stride);
+      // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
+      const std::vector<cl_uint> tl = cell_tiles(tree, bt, kMcmTile);
+      const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
+      auto tiles = ctx_->upload(tl);
+      Kernel k = kernel("normals.cl", "", "normals_moments_tiles");
+      Args(k) << bt.count << stride << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base)
+              << bt.base << x << y << z << tb << p.radius << mom << ok << fl;
+      launch(k, ntiles);
       Kernel kf = kernel("normals.cl", "", "normals_finish");
       Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << x << y << z
                << mode << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny
@@ -187,10 +191,13 @@ class OpenCLBackend final : public StageBackend {
       auto fout = out<std::uint8_t>(bt);
       const cl_uint stride = (bt.count + 15u) / 16u * 16u;
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
-      Kernel k = kernel("frames.cl", "", "frames_moments");
-      Args(k) << bt.first << bt.count << stride << bt.base << x << y << z << tb << p.radius << nx
-              << ny << nz << fin << mom;
-      launch(k, stride);
+      const std::vector<cl_uint> tl = cell_tiles(tree, bt, kMcmTile);
+      const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
+      auto tiles = ctx_->upload(tl);
+      Kernel k = kernel("frames.cl", "", "frames_moments_tiles");
+      Args(k) << bt.count << stride << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base)
+              << bt.base << x << y << z << tb << p.radius << nx << ny << nz << fin << mom;
+      launch(k, ntiles);
       Kernel kf = kernel("frames.cl", "", "frames_finish");
       Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << p.frame_gap
                << nx << ny << nz << fin << mom << tx << ty << tz << fout;
@@ -349,7 +356,8 @@ class OpenCLBackend final : public StageBackend {
       }
     return tiles;
   }
-  // Points per MCM tile (SF_TILE of kernels/common/sf_block.h: the lanes of a float16).
+  // Points per tile of the ball sums of MCM, normals and frames (SF_TILE of
+  // kernels/common/sf_block.h: the lanes of a float16).
   static constexpr std::uint32_t kMcmTile = 16;
   // Points per similarity tile (SF_SIM_TILE of kernels/similarity.cl: 8 or 16).
   static constexpr std::uint32_t kSimilarityTile = 16;

@@ -246,28 +246,20 @@ inline float sf_max16(const float* v) {
   return m;
 }
 
-/* Ball sums of a tile: up to 16 points of one octree cell on float16 lanes. k: the ball count,
- * (mx, my, mz): the centroid offset m = sum(q - p) / k, a..: the centred covariance
- * sum(((q - p) - m) ((q - p) - m)^T) / k, lane by lane the operations of sf_pca_cov and of the
- * unweighted mcm_moments in the same order (members in canonical order, masked terms selected
- * away, never added as zero), so every lane equals the scalar result bit for bit. */
+/* A tile: up to 16 points of one octree cell on float16 lanes (lanes n .. 15 repeat point 0),
+ * and the cells its walk visits: the union of the lanes' ball boxes (sf_ball_box), whose bounds
+ * come from the lanes' extreme positions (rounding and sf_cell_coord are monotone), inside the
+ * 3x3x3 block around the home cell that holds every lane's box. Walked in canonical order, it
+ * meets each lane's members in that lane's own order; its other candidates fail the lane's
+ * distance test. */
 typedef struct {
-  int16 k;
-  float16 mx, my, mz, a00, a01, a02, a11, a12, a22;
-} sf_tile_sums;
+  float16 x, y, z;
+  int hx, hy, hz, x0, x1, y0, y1, z0, z1;
+} sf_tile;
 
-/* The tile's points are window slots ls[0 .. n), 1 <= n <= 16, all in cell home of the table
- * (whose coordinates are those of the points); lanes n .. 15 repeat point 0. The candidates are
- * the cells of the union of the lanes' ball boxes (sf_ball_box: a box inside the 3x3x3 block
- * around home, cell coordinates monotone in the position), walked in canonical order: a lane
- * meets its own members in its own box order, and the other candidates fail its distance test. */
-inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r, float r2,
-                                      __global const float* px, __global const float* py,
-                                      __global const float* pz, uint base, float gx, float gy,
-                                      float gz, float inv_cell, uint dim,
-                                      __global const uint* cell_start,
-                                      __global const uint* cell_count,
-                                      __global const uint* cell_nbr) {
+inline sf_tile sf_tile_load(const uint* ls, uint n, float r, __global const float* px,
+                            __global const float* py, __global const float* pz, float gx, float gy,
+                            float gz, float inv_cell, uint dim) {
   float tx[SF_TILE], ty[SF_TILE], tz[SF_TILE];
   for (uint l = 0; l < SF_TILE; ++l) {
     uint s = ls[l < n ? l : 0u];
@@ -275,77 +267,102 @@ inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r
     ty[l] = py[s];
     tz[l] = pz[s];
   }
-  const float16 x = vload16(0, tx), y = vload16(0, ty), z = vload16(0, tz);
-  /* The union box: the lanes' extreme positions give its bounds (rounding and sf_cell_coord
-   * are monotone), clamped to the block around home that holds every lane's box. */
-  const float rr = fabs(r) * (1.0f + 9.5367431640625e-07f);
-  const int hx = (int)sf_cell_coord(tx[0], gx, inv_cell, dim);
-  const int hy = (int)sf_cell_coord(ty[0], gy, inv_cell, dim);
-  const int hz = (int)sf_cell_coord(tz[0], gz, inv_cell, dim);
-  const int x0 = max(hx - 1, (int)sf_cell_coord(sf_min16(tx) - rr, gx, inv_cell, dim));
-  const int x1 = min(hx + 1, (int)sf_cell_coord(sf_max16(tx) + rr, gx, inv_cell, dim));
-  const int y0 = max(hy - 1, (int)sf_cell_coord(sf_min16(ty) - rr, gy, inv_cell, dim));
-  const int y1 = min(hy + 1, (int)sf_cell_coord(sf_max16(ty) + rr, gy, inv_cell, dim));
-  const int z0 = max(hz - 1, (int)sf_cell_coord(sf_min16(tz) - rr, gz, inv_cell, dim));
-  const int z1 = min(hz + 1, (int)sf_cell_coord(sf_max16(tz) + rr, gz, inv_cell, dim));
+  sf_tile t;
+  t.x = vload16(0, tx);
+  t.y = vload16(0, ty);
+  t.z = vload16(0, tz);
+  const float rr = fabs(r) * (1.0f + 9.5367431640625e-07f); /* as sf_ball_box */
+  t.hx = (int)sf_cell_coord(tx[0], gx, inv_cell, dim);
+  t.hy = (int)sf_cell_coord(ty[0], gy, inv_cell, dim);
+  t.hz = (int)sf_cell_coord(tz[0], gz, inv_cell, dim);
+  t.x0 = max(t.hx - 1, (int)sf_cell_coord(sf_min16(tx) - rr, gx, inv_cell, dim));
+  t.x1 = min(t.hx + 1, (int)sf_cell_coord(sf_max16(tx) + rr, gx, inv_cell, dim));
+  t.y0 = max(t.hy - 1, (int)sf_cell_coord(sf_min16(ty) - rr, gy, inv_cell, dim));
+  t.y1 = min(t.hy + 1, (int)sf_cell_coord(sf_max16(ty) + rr, gy, inv_cell, dim));
+  t.z0 = max(t.hz - 1, (int)sf_cell_coord(sf_min16(tz) - rr, gz, inv_cell, dim));
+  t.z1 = min(t.hz + 1, (int)sf_cell_coord(sf_max16(tz) + rr, gz, inv_cell, dim));
+  return t;
+}
+
+/* for (each non-empty cell of tile T's walk, canonical order) with its slot range [S0, S1);
+ * NBR: the home cell's 27 entries of cell_nbr. Needs cell_start and cell_count in scope. */
+#define SF_FOR_TILE_CELLS(T, NBR, S0, S1)                                             \
+  for (int sf_cz = (T).z0; sf_cz <= (T).z1; ++sf_cz)                                  \
+    for (int sf_cy = (T).y0; sf_cy <= (T).y1; ++sf_cy)                                \
+      for (int sf_cx = (T).x0; sf_cx <= (T).x1; ++sf_cx)                              \
+        for (uint sf_ci = (NBR)[(sf_cz - (T).hz + 1) * 9 + (sf_cy - (T).hy + 1) * 3 + \
+                                (sf_cx - (T).hx + 1)],                                \
+                  S0 = sf_ci == SF_NO_CELL ? 0u : cell_start[sf_ci],                  \
+                  S1 = sf_ci == SF_NO_CELL ? 0u : S0 + cell_count[sf_ci];             \
+             S0 < S1; S0 = S1)
+
+/* Ball sums of a tile. k: the ball count, (mx, my, mz): the centroid offset m = sum(q - p) / k,
+ * a..: the centred covariance sum(((q - p) - m) ((q - p) - m)^T) / k: lane by lane the
+ * operations of sf_pca_cov and of the unweighted mcm_moments in the same order, masked terms
+ * selected away (never added as zero), so every lane equals the scalar result bit for bit. */
+typedef struct {
+  int16 k;
+  float16 mx, my, mz, a00, a01, a02, a11, a12, a22;
+} sf_tile_sums;
+
+/* The second pass's term of candidate slot Q for the lanes whose ball holds it. */
+#define SF_TILE_OUTER(Q)                                                                     \
+  {                                                                                          \
+    const float qx = px[Q], qy = py[Q], qz = pz[Q];                                          \
+    const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;                            \
+    const int16 in = dx * dx + dy * dy + dz * dz <= r2;                                      \
+    const float16 ex = (qx - tl.x) - t.mx, ey = (qy - tl.y) - t.my, ez = (qz - tl.z) - t.mz; \
+    a00 = select(a00, a00 + ex * ex, in);                                                    \
+    a01 = select(a01, a01 + ex * ey, in);                                                    \
+    a02 = select(a02, a02 + ex * ez, in);                                                    \
+    a11 = select(a11, a11 + ey * ey, in);                                                    \
+    a12 = select(a12, a12 + ey * ez, in);                                                    \
+    a22 = select(a22, a22 + ez * ez, in);                                                    \
+  }
+
+/* The tile's points are window slots ls[0 .. n), 1 <= n <= 16, all in cell home. */
+inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r, float r2,
+                                      __global const float* px, __global const float* py,
+                                      __global const float* pz, uint base, float gx, float gy,
+                                      float gz, float inv_cell, uint dim,
+                                      __global const uint* cell_start,
+                                      __global const uint* cell_count,
+                                      __global const uint* cell_nbr) {
+  const sf_tile tl = sf_tile_load(ls, n, r, px, py, pz, gx, gy, gz, inv_cell, dim);
   __global const uint* nbr = cell_nbr + (size_t)home * 27u;
-  uint list[SF_TILE_LIST];
+  uint list[SF_TILE_LIST]; /* the candidates in some lane's ball */
   uint nl = 0;
   sf_tile_sums t;
   t.k = (int16)0;
   float16 sx = (float16)0.0f, sy = (float16)0.0f, sz = (float16)0.0f;
-  for (int cz = z0; cz <= z1; ++cz)
-    for (int cy = y0; cy <= y1; ++cy)
-      for (int cx = x0; cx <= x1; ++cx) {
-        uint ci = nbr[(cz - hz + 1) * 9 + (cy - hy + 1) * 3 + (cx - hx + 1)];
-        if (ci == SF_NO_CELL) continue;
-        const uint s1 = cell_start[ci] + cell_count[ci];
-        for (uint s = cell_start[ci]; s < s1; ++s) {
-          const uint q = s - base;
-          const float qx = px[q], qy = py[q], qz = pz[q];
-          /* sf_dist2(p, q) and sf_sub(q, p), lane by lane */
-          const float16 dx = x - qx, dy = y - qy, dz = z - qz;
-          const int16 in = dx * dx + dy * dy + dz * dz <= r2;
-          if (!sf_any16(in)) continue;
-          list[min(nl, (uint)SF_TILE_LIST - 1u)] = q;
-          ++nl;
-          t.k -= in; /* true is -1 */
-          sx = select(sx, sx + (qx - x), in);
-          sy = select(sy, sy + (qy - y), in);
-          sz = select(sz, sz + (qz - z), in);
-        }
-      }
+  SF_FOR_TILE_CELLS(tl, nbr, s0, s1) {
+    for (uint s = s0; s < s1; ++s) {
+      const uint q = s - base;
+      const float qx = px[q], qy = py[q], qz = pz[q];
+      /* sf_dist2(p, q) and sf_sub(q, p), lane by lane */
+      const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;
+      const int16 in = dx * dx + dy * dy + dz * dz <= r2;
+      if (!sf_any16(in)) continue;
+      list[min(nl, (uint)SF_TILE_LIST - 1u)] = q;
+      ++nl;
+      t.k -= in; /* true is -1 */
+      sx = select(sx, sx + (qx - tl.x), in);
+      sy = select(sy, sy + (qy - tl.y), in);
+      sz = select(sz, sz + (qz - tl.z), in);
+    }
+  }
   const float16 inv = 1.0f / convert_float16(t.k);
   t.mx = sx * inv;
   t.my = sy * inv;
   t.mz = sz * inv;
   float16 a00 = (float16)0.0f, a01 = a00, a02 = a00, a11 = a00, a12 = a00, a22 = a00;
-#define SF_TILE_OUTER(Q)                                                            \
-  {                                                                                 \
-    const float qx = px[Q], qy = py[Q], qz = pz[Q];                                 \
-    const float16 dx = x - qx, dy = y - qy, dz = z - qz;                            \
-    const int16 in = dx * dx + dy * dy + dz * dz <= r2;                             \
-    const float16 ex = (qx - x) - t.mx, ey = (qy - y) - t.my, ez = (qz - z) - t.mz; \
-    a00 = select(a00, a00 + ex * ex, in);                                           \
-    a01 = select(a01, a01 + ex * ey, in);                                           \
-    a02 = select(a02, a02 + ex * ez, in);                                           \
-    a11 = select(a11, a11 + ey * ey, in);                                           \
-    a12 = select(a12, a12 + ey * ez, in);                                           \
-    a22 = select(a22, a22 + ez * ez, in);                                           \
-  }
   if (nl <= SF_TILE_LIST) {
     for (uint j = 0; j < nl; ++j) SF_TILE_OUTER(list[j])
   } else { /* more candidates than the list holds: scan the cells again */
-    for (int cz = z0; cz <= z1; ++cz)
-      for (int cy = y0; cy <= y1; ++cy)
-        for (int cx = x0; cx <= x1; ++cx) {
-          uint ci = nbr[(cz - hz + 1) * 9 + (cy - hy + 1) * 3 + (cx - hx + 1)];
-          if (ci == SF_NO_CELL) continue;
-          const uint s1 = cell_start[ci] + cell_count[ci];
-          for (uint s = cell_start[ci]; s < s1; ++s) SF_TILE_OUTER(s - base)
-        }
+    SF_FOR_TILE_CELLS(tl, nbr, s0, s1) {
+      for (uint s = s0; s < s1; ++s) SF_TILE_OUTER(s - base)
+    }
   }
-#undef SF_TILE_OUTER
   t.a00 = a00 * inv;
   t.a01 = a01 * inv;
   t.a02 = a02 * inv;
@@ -354,6 +371,89 @@ inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r
   t.a22 = a22 * inv;
   return t;
 }
+#undef SF_TILE_OUTER
+
+/* The second pass's term of candidate slot Q for the lanes whose ball holds it. */
+#define SF_TILE_NORMAL_OUTER(Q)                                                 \
+  {                                                                             \
+    const float qx = px[Q], qy = py[Q], qz = pz[Q];                             \
+    const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;               \
+    const int16 in = dx * dx + dy * dy + dz * dz <= r2;                         \
+    const float ux = nx[Q], uy = ny[Q], uz = nz[Q];                             \
+    const int16 flip = ux * tnx + uy * tny + uz * tnz < 0.0f;                   \
+    const float16 ex = select((float16)ux, (float16)(ux * -1.0f), flip) - c.mx, \
+                  ey = select((float16)uy, (float16)(uy * -1.0f), flip) - c.my, \
+                  ez = select((float16)uz, (float16)(uz * -1.0f), flip) - c.mz; \
+    a00 = select(a00, a00 + ex * ex, in);                                       \
+    a01 = select(a01, a01 + ex * ey, in);                                       \
+    a02 = select(a02, a02 + ex * ez, in);                                       \
+    a11 = select(a11, a11 + ey * ey, in);                                       \
+    a12 = select(a12, a12 + ey * ez, in);                                       \
+    a22 = select(a22, a22 + ez * ez, in);                                       \
+  }
+
+/* Covariance of the neighbour normals of a tile, as frames_moments computes it lane by lane:
+ * the members are the ball's points not flagged SF_FLAG_ISOLATED, each normal q flipped to the
+ * lane's normal (tnx, tny, tnz) side (sf_normal_facing), k their count, m = sum(q) / k, and
+ * the covariance sum((q - m) (q - m)^T) / k in the a.. fields (mx..: m). */
+inline sf_tile_sums sf_tile_normal_sums(const sf_tile tl, float16 tnx, float16 tny, float16 tnz,
+                                        uint home, float r2, __global const float* px,
+                                        __global const float* py, __global const float* pz,
+                                        __global const float* nx, __global const float* ny,
+                                        __global const float* nz, __global const uchar* flags,
+                                        uint base, __global const uint* cell_start,
+                                        __global const uint* cell_count,
+                                        __global const uint* cell_nbr) {
+  __global const uint* nbr = cell_nbr + (size_t)home * 27u;
+  uint list[SF_TILE_LIST]; /* the candidates in some lane's ball */
+  uint nl = 0;
+  sf_tile_sums c;
+  c.k = (int16)0;
+  float16 sx = (float16)0.0f, sy = (float16)0.0f, sz = (float16)0.0f;
+  SF_FOR_TILE_CELLS(tl, nbr, s0, s1) {
+    for (uint s = s0; s < s1; ++s) {
+      const uint q = s - base;
+      if (flags[q] & SF_FLAG_ISOLATED) continue;
+      const float qx = px[q], qy = py[q], qz = pz[q];
+      const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;
+      const int16 in = dx * dx + dy * dy + dz * dz <= r2;
+      if (!sf_any16(in)) continue;
+      list[min(nl, (uint)SF_TILE_LIST - 1u)] = q;
+      ++nl;
+      c.k -= in;
+      /* sf_normal_facing: sf_dot(q, n) < 0 flips q by sf_scale(q, -1) */
+      const float ux = nx[q], uy = ny[q], uz = nz[q];
+      const int16 flip = ux * tnx + uy * tny + uz * tnz < 0.0f;
+      sx = select(sx, sx + select((float16)ux, (float16)(ux * -1.0f), flip), in);
+      sy = select(sy, sy + select((float16)uy, (float16)(uy * -1.0f), flip), in);
+      sz = select(sz, sz + select((float16)uz, (float16)(uz * -1.0f), flip), in);
+    }
+  }
+  const float16 inv = 1.0f / convert_float16(c.k);
+  c.mx = sx * inv;
+  c.my = sy * inv;
+  c.mz = sz * inv;
+  float16 a00 = (float16)0.0f, a01 = a00, a02 = a00, a11 = a00, a12 = a00, a22 = a00;
+  if (nl <= SF_TILE_LIST) {
+    for (uint j = 0; j < nl; ++j) SF_TILE_NORMAL_OUTER(list[j])
+  } else { /* more candidates than the list holds: scan the cells again */
+    SF_FOR_TILE_CELLS(tl, nbr, s0, s1) {
+      for (uint s = s0; s < s1; ++s) {
+        const uint q = s - base;
+        if (flags[q] & SF_FLAG_ISOLATED) continue;
+        SF_TILE_NORMAL_OUTER(q)
+      }
+    }
+  }
+  c.a00 = a00 * inv;
+  c.a01 = a01 * inv;
+  c.a02 = a02 * inv;
+  c.a11 = a11 * inv;
+  c.a12 = a12 * inv;
+  c.a22 = a22 * inv;
+  return c;
+}
+#undef SF_TILE_NORMAL_OUTER
 
 /* PCA normal of the ball around p: the smallest eigenvector of sf_pca_cov, or (0, 0, 1) and
  * ok = 0 when the ball holds fewer than SF_MIN_BALL points. */
