@@ -37,11 +37,13 @@ __kernel void local_heights(uint count, __global const float* vx, __global const
 #endif
 #if SF_SIM_TILE == 16
 #define sf_floatT float16
+#define sf_intT int16
 #define sf_expT sf_exp16
 #define sf_vloadT vload16
 #define sf_vstoreT vstore16
 #elif SF_SIM_TILE == 8
 #define sf_floatT float8
+#define sf_intT int8
 #define sf_expT sf_exp8
 #define sf_vloadT vload8
 #define sf_vstoreT vstore8
@@ -49,15 +51,59 @@ __kernel void local_heights(uint count, __global const float* vx, __global const
 #error "SF_SIM_TILE must be 8 or 16"
 #endif
 
-/* One work-item per tile of up to SF_SIM_TILE consecutive points of one octree cell: they share
- * the candidate block, walked once in canonical order. Per candidate, its descriptor row is
- * broadcast against the tile's own descriptors (node k of the tile's points in one vector), so
- * each lane does the scalar reference's operations in its order: d2 over the nodes (d2 = d2 +
- * e * e, no contraction), w = sf_exp(-((d2 / nodes) / sigma^2)) (sf_expT: sf_exp lane by lane),
- * then ws and the weighted heights, candidate after candidate. An isolated candidate is skipped
- * by all lanes at once (one scalar test). tiles: three entries per tile, the batch index of its
- * first point, its point count and its cell-table index; batch point g is window slot g + off
- * (off = first - base), cell slots s are window slots s - base. */
+/* Smallest and largest lane of an int vector. */
+inline int sf_min_lane(sf_intT v) {
+  int a[SF_SIM_TILE];
+  sf_vstoreT(v, 0, a);
+  int m = a[0];
+  for (int l = 1; l < SF_SIM_TILE; ++l) m = min(m, a[l]);
+  return m;
+}
+inline int sf_max_lane(sf_intT v) {
+  int a[SF_SIM_TILE];
+  sf_vstoreT(v, 0, a);
+  int m = a[0];
+  for (int l = 1; l < SF_SIM_TILE; ++l) m = max(m, a[l]);
+  return m;
+}
+
+/* The weight W of candidate Q on every lane: w = sf_exp(-((d2 / nodes) / sigma^2)), d2 over the
+ * nodes in order (d2 = d2 + e * e, no contraction), the reference's operations lane by lane. */
+#define SF_SIM_WEIGHT(Q, W)                                 \
+  sf_floatT W;                                              \
+  {                                                         \
+    __global const float* q_ = desc + (size_t)(Q)*SF_NODES; \
+    sf_floatT d2_ = (sf_floatT)(0.0f);                      \
+    _Pragma("unroll") for (int k = 0; k < SF_NODES; ++k) {  \
+      const sf_floatT e_ = P[k] - q_[k];                    \
+      d2_ = d2_ + e_ * e_;                                  \
+    }                                                       \
+    W = sf_expT(-((d2_ * inv_nodes) * inv_sigma2));         \
+  }
+
+/* The weight W as the products h * W see it, WP, and the candidate's heights hxq, hyq, hzq. A
+ * product of a lane with W < 2^-100 and |h| < 1 is below 2^-100, under half an ulp of any sum of
+ * magnitude >= 2^-74 (2^-98): where all three of the lane's sums are that large, the product
+ * cannot change them and WP is 0 instead (h * 0 = +-0, x + +-0 = x for x != 0), so that no
+ * product is a denormal (microcode assists on x86, a few times slower). Elsewhere WP = W. */
+#define SF_SIM_PRODUCT_WEIGHT(Q, W, WP)                                       \
+  const float hxq = hx[Q], hyq = hy[Q], hzq = hz[Q];                          \
+  sf_floatT WP = W;                                                           \
+  if (fmax(fabs(hxq), fmax(fabs(hyq), fabs(hzq))) < 1.0f) {                   \
+    const sf_floatT amin_ = fmin(fabs(ax), fmin(fabs(ay), fabs(az)));         \
+    WP = select(W, (sf_floatT)(0.0f), (W < 0x1p-100f) & (amin_ >= 0x1p-74f)); \
+  }
+
+/* One work-item per tile: up to SF_SIM_TILE consecutive points whose cells lie in a box of at most
+ * 2 cells per axis (most tiles: points of one cell). The tile walks the union of its lanes'
+ * candidate blocks once, in canonical order (dz, then dy, then dx, ascending); a lane takes the
+ * cells of its own block, which it so meets in its own block's order, and skips the others. Per
+ * candidate, the candidate's descriptor row is broadcast against the tile's own descriptors (node k
+ * of the lanes' points in P[k]), so each lane does the scalar reference's operations in its order,
+ * bit for bit (sf_expT: sf_exp lane by lane). An isolated candidate is skipped by every lane at
+ * once. tiles: three entries per tile, the batch index of its first point, its point count and the
+ * cell-table index of its first point's cell; batch point g is window slot g + off (off = first -
+ * base), cell slots s are window slots s - base. */
 __kernel void similarity(
     uint ntiles, __global const uint* tiles, uint off, uint base, __global const float* sx,
     __global const float* sy, __global const float* sz, SF_TREE_ARGS, int search, float inv_sigma2,
@@ -69,48 +115,90 @@ __kernel void similarity(
     __global float* oz, __global float* wsum_out, __global uint* ncand_out) {
   const uint t = get_global_id(0);
   if (t >= ntiles) return;
-  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1];
+  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
   const uint l0 = g0 + off; /* window slot of the tile's first point */
-  /* The tile's descriptors, node k of its points in P[k]; lanes n.. repeat the first point. */
+  /* The tile's descriptors and cells; lanes n.. repeat the first point (their results unused). */
   sf_floatT P[SF_NODES];
+  sf_intT lx, ly, lz;
   {
     float tmp[SF_NODES][SF_SIM_TILE];
+    int cx[SF_SIM_TILE], cy[SF_SIM_TILE], cz[SF_SIM_TILE];
     for (uint l = 0; l < SF_SIM_TILE; ++l) {
-      const size_t row = (size_t)(l0 + (l < n ? l : 0u)) * SF_NODES;
-      for (int k = 0; k < SF_NODES; ++k) tmp[k][l] = desc[row + k];
+      const uint li = l0 + (l < n ? l : 0u);
+      for (int k = 0; k < SF_NODES; ++k) tmp[k][l] = desc[(size_t)li * SF_NODES + k];
+      cx[l] = (int)sf_cell_coord(sx[li], grid_min_x, grid_inv_cell, grid_dim);
+      cy[l] = (int)sf_cell_coord(sy[li], grid_min_y, grid_inv_cell, grid_dim);
+      cz[l] = (int)sf_cell_coord(sz[li], grid_min_z, grid_inv_cell, grid_dim);
     }
     for (int k = 0; k < SF_NODES; ++k) P[k] = sf_vloadT(0, tmp[k]);
+    lx = sf_vloadT(0, cx);
+    ly = sf_vloadT(0, cy);
+    lz = sf_vloadT(0, cz);
   }
-  /* The points of a cell have the cell's coordinates: the first point's block is the tile's. */
-  sf_block blk = sf_block_around(sx[l0], sy[l0], sz[l0], search, grid_min_x, grid_min_y, grid_min_z,
-                                 grid_inv_cell, grid_dim);
+  /* The union of the lanes' blocks (sf_block_around of each lane, clamped to the grid). */
+  const int top = (int)grid_dim - 1;
+  sf_block ub;
+  ub.hx = lx.s0;
+  ub.hy = ly.s0;
+  ub.hz = lz.s0;
+  ub.x0 = max(0, sf_min_lane(lx) - search);
+  ub.x1 = min(top, sf_max_lane(lx) + search);
+  ub.y0 = max(0, sf_min_lane(ly) - search);
+  ub.y1 = min(top, sf_max_lane(ly) + search);
+  ub.z0 = max(0, sf_min_lane(lz) - search);
+  ub.z1 = min(top, sf_max_lane(lz) + search);
   const float inv_nodes = 1.0f / (float)SF_NODES;
   sf_floatT ws = (sf_floatT)(0.0f);
   sf_floatT ax = ws, ay = ws, az = ws;
-  uint nc = 0;
-  SF_FOR_CELLS(blk, s0, s1) {
-    for (uint s = s0; s < s1; ++s) {
-      const uint ls = s - base;
-      if (flags[ls] & SF_FLAG_ISOLATED) continue;
-      __global const float* q = desc + (size_t)ls * SF_NODES;
-      sf_floatT d2 = (sf_floatT)(0.0f);
-      for (int k = 0; k < SF_NODES; ++k) {
-        const sf_floatT e = P[k] - q[k];
-        d2 = d2 + e * e;
+  sf_intT nc = (sf_intT)(0);
+  for (int cz = ub.z0; cz <= ub.z1; ++cz) {
+    const sf_intT mz = (lz >= cz - search) & (lz <= cz + search);
+    if (!any(mz)) continue;
+    for (int cy = ub.y0; cy <= ub.y1; ++cy) {
+      const sf_intT myz = mz & (ly >= cy - search) & (ly <= cy + search);
+      if (!any(myz)) continue;
+      for (int cx = ub.x0; cx <= ub.x1; ++cx) {
+        const sf_intT m = myz & (lx >= cx - search) & (lx <= cx + search);
+        if (!any(m)) continue;
+        const uint ci =
+            sf_block_cell(home, cx, cy, cz, ub, cell_nbr, cell_key, cell_dir, dir_shift, dir_cells);
+        if (ci == SF_NO_CELL) continue;
+        const uint s0 = cell_start[ci], s1 = s0 + cell_count[ci];
+        if (all(m)) {
+          for (uint s = s0; s < s1; ++s) {
+            const uint q = s - base;
+            if (flags[q] & SF_FLAG_ISOLATED) continue;
+            SF_SIM_WEIGHT(q, w)
+            SF_SIM_PRODUCT_WEIGHT(q, w, wp)
+            ws = ws + w;
+            ax = ax + hxq * wp;
+            ay = ay + hyq * wp;
+            az = az + hzq * wp;
+            nc = nc + 1;
+          }
+        } else {
+          for (uint s = s0; s < s1; ++s) {
+            const uint q = s - base;
+            if (flags[q] & SF_FLAG_ISOLATED) continue;
+            SF_SIM_WEIGHT(q, w)
+            SF_SIM_PRODUCT_WEIGHT(q, w, wp)
+            ws = select(ws, ws + w, m);
+            ax = select(ax, ax + hxq * wp, m);
+            ay = select(ay, ay + hyq * wp, m);
+            az = select(az, az + hzq * wp, m);
+            nc = nc - m; /* true is -1 */
+          }
+        }
       }
-      const sf_floatT w = sf_expT(-((d2 * inv_nodes) * inv_sigma2));
-      ws = ws + w;
-      ax = ax + hx[ls] * w;
-      ay = ay + hy[ls] * w;
-      az = az + hz[ls] * w;
-      ++nc;
     }
   }
   float tws[SF_SIM_TILE], tax[SF_SIM_TILE], tay[SF_SIM_TILE], taz[SF_SIM_TILE];
+  int tnc[SF_SIM_TILE];
   sf_vstoreT(ws, 0, tws);
   sf_vstoreT(ax, 0, tax);
   sf_vstoreT(ay, 0, tay);
   sf_vstoreT(az, 0, taz);
+  sf_vstoreT(nc, 0, tnc);
   for (uint l = 0; l < n; ++l) {
     const uint g = g0 + l, li = l0 + l;
     if (flags[li] & SF_FLAG_ISOLATED) {
@@ -132,6 +220,6 @@ __kernel void similarity(
     oy[g] = o.y;
     oz[g] = o.z;
     wsum_out[g] = tws[l];
-    ncand_out[g] = nc;
+    ncand_out[g] = (uint)tnc[l];
   }
 }

@@ -52,6 +52,57 @@ class Args {
 
 using Batch = StageBatch;
 
+// The tiles of the similarity kernel for a batch: runs of at most `tile` consecutive points whose
+// cells lie in a box of at most 2 cells per axis (so the union of their candidate blocks is at
+// most one cell wider per axis than one block), as (batch index of the first point, count,
+// cell-table index of the first point's cell). Greedy over the batch's cells in table order: a
+// cell tops up the open tile when its cell fits the box, its remaining points fill whole tiles,
+// and its last ones open the next tile.
+std::vector<cl_uint> similarity_tiles(const Octree& tree, const Batch& bt, std::uint32_t tile) {
+  const auto& start = tree.cell_start();
+  const auto& count = tree.cell_count();
+  const auto& keys = tree.cell_keys();
+  std::vector<cl_uint> tiles;
+  tiles.reserve(3 * (bt.count / tile + 1) * 2);
+  std::uint32_t open = 0;  // points in the open tile (its entry is the last one)
+  sf_uint lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};
+  auto c = static_cast<std::size_t>(std::lower_bound(start.begin(), start.end(), bt.first) -
+                                    start.begin());
+  for (; c < start.size() && start[c] < bt.first + bt.count; ++c) {
+    const sf_uint x[3] = {sf_morton_decode_x(keys[c]), sf_morton_decode_y(keys[c]),
+                          sf_morton_decode_z(keys[c])};
+    std::uint32_t at = start[c] - bt.first, left = count[c];
+    if (open > 0) {
+      bool fits = true;
+      for (int a = 0; a < 3; ++a) fits = fits && std::max(hi[a], x[a]) - std::min(lo[a], x[a]) < 2;
+      if (fits) {
+        for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], x[a]), hi[a] = std::max(hi[a], x[a]);
+        const std::uint32_t take = std::min(left, tile - open);
+        open += take;
+        tiles[tiles.size() - 2] = open;
+        at += take;
+        left -= take;
+        if (open == tile) open = 0;
+      } else {
+        open = 0;
+      }
+    }
+    while (left > 0) {
+      const std::uint32_t take = std::min(left, tile);
+      tiles.push_back(at);
+      tiles.push_back(take);
+      tiles.push_back(static_cast<cl_uint>(c));
+      if (take < tile) {  // the cell's last points: the open tile
+        open = take;
+        for (int a = 0; a < 3; ++a) lo[a] = hi[a] = x[a];
+      }
+      at += take;
+      left -= take;
+    }
+  }
+  return tiles;
+}
+
 class OpenCLBackend final : public StageBackend {
  public:
   OpenCLBackend(std::shared_ptr<ocl::Context> ctx, const OpenCLTuning& tuning)
@@ -284,8 +335,8 @@ class OpenCLBackend final : public StageBackend {
       auto ox = out_to(b.ox, bt), oy = out_to(b.oy, bt), oz = out_to(b.oz, bt),
            ws = out_to(b.wsum, bt);
       auto nc = out_to(b.ncand, bt);
-      // One work-item per tile of up to kSimilarityTile points of one cell (shared candidates).
-      const std::vector<cl_uint> tl = cell_tiles(tree, bt, kSimilarityTile);
+      // One work-item per tile of up to kSimilarityTile points (shared candidates).
+      const std::vector<cl_uint> tl = similarity_tiles(tree, bt, kSimilarityTile);
       const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
       auto tiles = ctx_->upload(tl);
       Kernel k = kernel("similarity.cl", opts, "similarity");
@@ -359,7 +410,8 @@ class OpenCLBackend final : public StageBackend {
   // Points per tile of the ball sums of MCM, normals and frames (SF_TILE of
   // kernels/common/sf_block.h: the lanes of a float16).
   static constexpr std::uint32_t kMcmTile = 16;
-  // Points per similarity tile (SF_SIM_TILE of kernels/similarity.cl: 8 or 16).
+  // Points per similarity tile (SF_SIM_TILE of kernels/similarity.cl: 8 or 16; 16 measured
+  // faster, bench/throughput/RESULTS.md run 5).
   static constexpr std::uint32_t kSimilarityTile = 16;
 
   // The tree of a ball stage: the kernels keep the slot ranges of at most 3 cells per axis
