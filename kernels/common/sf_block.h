@@ -223,17 +223,6 @@ inline sf_sym3 sf_pca_cov(sf_vec3 p, const sf_cells* cl, __global const float* p
 #define SF_TILE_LIST 256
 #endif
 
-/* any(v) of an int16 mask; clang's vector reduction keeps it in a mask register where some
- * OpenCL libraries test the lanes one by one. */
-#if defined(__clang__) && defined(__has_builtin)
-#if __has_builtin(__builtin_reduce_or)
-#define sf_any16(v) (__builtin_reduce_or(v) != 0)
-#endif
-#endif
-#ifndef sf_any16
-#define sf_any16(v) any(v)
-#endif
-
 /* Smallest and largest of 16 floats (finite positions). */
 inline float sf_min16(const float* v) {
   float m = v[0];

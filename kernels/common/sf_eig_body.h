@@ -4,18 +4,20 @@
 #ifndef SF_EIG_BODY_H
 #define SF_EIG_BODY_H
 
-/* Where the host stops early and the device unrolls (see sf_eig_sym3_raw). Exact shortcut on the
- * host (most matrices reach it after 4 sweeps): once every off-diagonal entry is zero, each
- * further rotation is skipped and changes nothing. The device keeps the fixed count, fully
- * unrolled, so that its code has no data-dependent branch. */
+/* The exact early exit (most matrices reach it after 4 sweeps): once every off-diagonal entry
+ * is zero, each further rotation is skipped and changes nothing. On the host per matrix; on the
+ * device once all the lanes are diagonal (SF_EIG_ANY##SFX: the mask test of the lane type), the
+ * sweeps unrolled. */
 #ifdef __OPENCL_VERSION__
 #define SF_EIG_UNROLL _Pragma("unroll")
-#define SF_EIG_EXIT_IF_DIAGONAL(a01, a02, a12)
+#define SF_EIG_ANY_f(v) (v)
+#define SF_EIG_ANY_f16(v) sf_any16(v)
 #else
 #define SF_EIG_UNROLL
-#define SF_EIG_EXIT_IF_DIAGONAL(a01, a02, a12) \
-  if ((a01) == 0.0f && (a02) == 0.0f && (a12) == 0.0f) break;
+#define SF_EIG_ANY_f(v) (v)
 #endif
+#define SF_EIG_EXIT_IF_DIAGONAL(SFX, a01, a02, a12) \
+  if (!SF_EIG_ANY##SFX(((a01) != 0.0f) | ((a02) != 0.0f) | ((a12) != 0.0f))) break;
 
 /* SF_EIG_DEFINE(REAL, INT, SFX) defines sf_jacobi_pair##SFX, sf_eig_cswap##SFX, sf_eig_sign##SFX
  * and sf_eig_sym3_raw##SFX over REAL (float or float16), INT being a comparison's type (int or
@@ -101,7 +103,7 @@
     REAL v20 = 0.0f, v21 = 0.0f, v22 = 1.0f;                                                       \
     SF_EIG_UNROLL                                                                                  \
     for (int sweep = 0; sweep < SF_JACOBI_SWEEPS; ++sweep) {                                       \
-      SF_EIG_EXIT_IF_DIAGONAL(a01, a02, a12)                                                       \
+      SF_EIG_EXIT_IF_DIAGONAL(SFX, a01, a02, a12)                                                  \
       sf_jacobi_pair##SFX(&a00, &a11, &a01, &a02, &a12, &v00, &v01, &v10, &v11, &v20, &v21);       \
       sf_jacobi_pair##SFX(&a00, &a22, &a02, &a01, &a12, &v00, &v02, &v10, &v12, &v20, &v22);       \
       sf_jacobi_pair##SFX(&a11, &a22, &a12, &a01, &a02, &v01, &v02, &v11, &v12, &v21, &v22);       \

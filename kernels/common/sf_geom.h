@@ -15,6 +15,16 @@
 #define SF_FABS(x) fabs(x)
 #define SF_INF INFINITY
 #define SF_AS_FLOAT(i) as_float(i)
+/* any(v) of an int16 mask; clang's vector reduction keeps it in a mask register where some
+ * OpenCL libraries test the lanes one by one. */
+#if defined(__clang__) && defined(__has_builtin)
+#if __has_builtin(__builtin_reduce_or)
+#define sf_any16(v) (__builtin_reduce_or(v) != 0)
+#endif
+#endif
+#ifndef sf_any16
+#define sf_any16(v) any(v)
+#endif
 #else
 #include <math.h>
 #include <string.h>
@@ -62,24 +72,24 @@ SF_INLINE float sf_exp(float x) {
 #ifdef __OPENCL_VERSION__
 /* sf_exp on float8 / float16 lanes: the same operations, lane by lane, so each lane is sf_exp's
  * result bit for bit (keep the three in step). */
-#define SF_EXP_VEC(N)                                                                 \
-  inline float##N sf_exp##N(float##N x) {                                            \
-    float##N xc = x >= -87.0f ? x : (float##N)(-87.0f);                              \
-    xc = xc > 88.0f ? (float##N)(88.0f) : xc;                                        \
-    float##N y = xc * 1.44269504f + 0.5f;                                            \
-    int##N ki = convert_int##N##_rtz(y);                                             \
-    ki = convert_float##N(ki) > y ? ki - 1 : ki;                                     \
-    float##N k = convert_float##N(ki);                                               \
-    float##N t = (xc - k * 0.693359375f) - k * -2.12194440e-4f;                      \
-    float##N t2 = t * t;                                                             \
-    float##N p01 = 1.0f + t;                                                         \
-    float##N p23 = 0.5f + t * 1.66666667e-1f;                                        \
-    float##N p45 = 4.16666667e-2f + t * 8.33333333e-3f;                              \
-    float##N p67 = 1.38888889e-3f + t * 1.98412698e-4f;                              \
-    float##N p = (p01 + t2 * p23) + (t2 * t2) * (p45 + t2 * p67);                    \
-    float##N e = p * as_float##N((ki + 127) << 23);                                  \
-    float##N lo = x < 0.0f ? (float##N)(0.0f) : x;                                   \
-    return x >= -87.0f ? (x > 88.0f ? (float##N)(INFINITY) : e) : lo;                \
+#define SF_EXP_VEC(N)                                                 \
+  inline float##N sf_exp##N(float##N x) {                             \
+    float##N xc = x >= -87.0f ? x : (float##N)(-87.0f);               \
+    xc = xc > 88.0f ? (float##N)(88.0f) : xc;                         \
+    float##N y = xc * 1.44269504f + 0.5f;                             \
+    int##N ki = convert_int##N##_rtz(y);                              \
+    ki = convert_float##N(ki) > y ? ki - 1 : ki;                      \
+    float##N k = convert_float##N(ki);                                \
+    float##N t = (xc - k * 0.693359375f) - k * -2.12194440e-4f;       \
+    float##N t2 = t * t;                                              \
+    float##N p01 = 1.0f + t;                                          \
+    float##N p23 = 0.5f + t * 1.66666667e-1f;                         \
+    float##N p45 = 4.16666667e-2f + t * 8.33333333e-3f;               \
+    float##N p67 = 1.38888889e-3f + t * 1.98412698e-4f;               \
+    float##N p = (p01 + t2 * p23) + (t2 * t2) * (p45 + t2 * p67);     \
+    float##N e = p * as_float##N((ki + 127) << 23);                   \
+    float##N lo = x < 0.0f ? (float##N)(0.0f) : x;                    \
+    return x >= -87.0f ? (x > 88.0f ? (float##N)(INFINITY) : e) : lo; \
   }
 SF_EXP_VEC(8)
 SF_EXP_VEC(16)
