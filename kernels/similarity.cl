@@ -94,6 +94,27 @@ inline int sf_max_lane(sf_intT v) {
     WP = select(W, (sf_floatT)(0.0f), (W < 0x1p-100f) & (amin_ >= 0x1p-74f)); \
   }
 
+#ifdef SF_SELF_WEIGHT
+/* SF_SELF_WEIGHT (a float literal, defined when self_weight > 0): the lane whose own point is
+ * candidate Q takes it with W = WP = 0 (sums + 0 = sums: as if skipped), and it is added after the
+ * walk with weight SF_SELF_WEIGHT x wmax, the lane's largest other weight among its candidates
+ * (mask M), or 1 if that is 0, as the reference. */
+#if SF_SIM_TILE == 16
+#define SF_LANE_IDS (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
+#else
+#define SF_LANE_IDS (int8)(0, 1, 2, 3, 4, 5, 6, 7)
+#endif
+#define SF_SIM_SELF(Q, W, WP, M)                                        \
+  {                                                                     \
+    const sf_intT self_ = (sf_intT)((int)(Q) - (int)l0) == SF_LANE_IDS; \
+    wmax = select(wmax, W, (W > wmax) & ~self_ & (M));                  \
+    W = select(W, (sf_floatT)(0.0f), self_);                            \
+    WP = select(WP, (sf_floatT)(0.0f), self_);                          \
+  }
+#else
+#define SF_SIM_SELF(Q, W, WP, M)
+#endif
+
 /* One work-item per tile: up to SF_SIM_TILE consecutive points whose cells lie in a box of at most
  * 2 cells per axis (most tiles: points of one cell). The tile walks the union of its lanes'
  * candidate blocks once, in canonical order (dz, then dy, then dx, ascending); a lane takes the
@@ -151,6 +172,9 @@ __kernel void similarity(
   sf_floatT ws = (sf_floatT)(0.0f);
   sf_floatT ax = ws, ay = ws, az = ws;
   sf_intT nc = (sf_intT)(0);
+#ifdef SF_SELF_WEIGHT
+  sf_floatT wmax = ws;
+#endif
   for (int cz = ub.z0; cz <= ub.z1; ++cz) {
     const sf_intT mz = (lz >= cz - search) & (lz <= cz + search);
     if (!any(mz)) continue;
@@ -170,6 +194,7 @@ __kernel void similarity(
             if (flags[q] & SF_FLAG_ISOLATED) continue;
             SF_SIM_WEIGHT(q, w)
             SF_SIM_PRODUCT_WEIGHT(q, w, wp)
+            SF_SIM_SELF(q, w, wp, m)
             ws = ws + w;
             ax = ax + hxq * wp;
             ay = ay + hyq * wp;
@@ -182,6 +207,7 @@ __kernel void similarity(
             if (flags[q] & SF_FLAG_ISOLATED) continue;
             SF_SIM_WEIGHT(q, w)
             SF_SIM_PRODUCT_WEIGHT(q, w, wp)
+            SF_SIM_SELF(q, w, wp, m)
             ws = select(ws, ws + w, m);
             ax = select(ax, ax + hxq * wp, m);
             ay = select(ay, ay + hyq * wp, m);
@@ -199,6 +225,10 @@ __kernel void similarity(
   sf_vstoreT(ay, 0, tay);
   sf_vstoreT(az, 0, taz);
   sf_vstoreT(nc, 0, tnc);
+#ifdef SF_SELF_WEIGHT
+  float twm[SF_SIM_TILE];
+  sf_vstoreT(wmax, 0, twm);
+#endif
   for (uint l = 0; l < n; ++l) {
     const uint g = g0 + l, li = l0 + l;
     if (flags[li] & SF_FLAG_ISOLATED) {
@@ -209,6 +239,15 @@ __kernel void similarity(
       ncand_out[g] = 0u;
       continue;
     }
+#ifdef SF_SELF_WEIGHT
+    {
+      const float w = twm[l] > 0.0f ? SF_SELF_WEIGHT * twm[l] : 1.0f;
+      tws[l] = tws[l] + w;
+      tax[l] = tax[l] + hx[li] * w;
+      tay[l] = tay[l] + hy[li] * w;
+      taz[l] = taz[l] + hz[li] * w;
+    }
+#endif
     sf_vec3 delta = sf_v3(tax[l] / tws[l], tay[l] / tws[l], taz[l] / tws[l]);
     sf_vec3 ps = sf_v3(sx[li], sy[li], sz[li]);
     sf_vec3 nn = sf_v3(nx[li], ny[li], nz[li]);

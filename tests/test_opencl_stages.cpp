@@ -121,6 +121,7 @@ class Stages : public ::testing::TestWithParam<std::string> {
   void ShepardDescriptorsMatchReference();
   void RbfSolveDescriptorsMatchReference();
   void SimilarityMatchesReference();
+  void SelfWeightSimilarityMatchesReference();
   void BilateralStepMatchesReference();
   Dataset data_;
   const PipelineTrace* t_ = nullptr;
@@ -396,9 +397,9 @@ void Stages::RbfSolveDescriptorsMatchReference() {
   compare_descriptors(s, t, data_.cloud.name + " rbf-solve", cond);
 }
 
-void Stages::SimilarityMatchesReference() {
-  const StageOutputs& s = t_->similarity;
-  expect_same_flags(s, "similarity");
+// The similarity stage's outputs of both backends, compared (what: the cloud and the setting).
+void compare_similarity(const StageOutputs& s, const std::string& what) {
+  expect_same_flags(s, what);
   std::size_t ncand_diff = 0;
   double vmax = 0, pmax = 0;
   for (std::size_t k = 0; k < s.ref.n; ++k) {
@@ -410,11 +411,11 @@ void Stages::SimilarityMatchesReference() {
                      std::fabs(static_cast<double>(s.ref.oy[k])),
                      std::fabs(static_cast<double>(s.ref.oz[k]))});
   }
-  EXPECT_EQ(ncand_diff, 0u) << "candidate counts differ";
+  EXPECT_EQ(ncand_diff, 0u) << what << ": candidate counts differ";
   // delta is a weighted mean of heights |v(q)| <= vmax with exp() weights (kExpRounding), then
   // rotated into the frame and added to p_S: 3 roundings at the coordinates' magnitude.
   const double tol = kExpRounding * vmax + 3.0 * ulp_of(pmax);
-  Comparison c{data_.cloud.name + " similarity output |do|"}, w{data_.cloud.name + " weight sum"};
+  Comparison c{what + " output |do|"}, w{what + " weight sum"};
   c.n = w.n = s.ref.n;
   for (std::size_t k = 0; k < s.ref.n; ++k) {
     c.add(k, dist3(s.ref.ox, s.ref.oy, s.ref.oz, s.ocl.ox, s.ocl.oy, s.ocl.oz, k), tol);
@@ -424,6 +425,34 @@ void Stages::SimilarityMatchesReference() {
   }
   c.finish();
   w.finish();
+}
+
+void Stages::SimilarityMatchesReference() {
+  compare_similarity(t_->similarity, data_.cloud.name + " similarity");
+}
+
+// DenoiseParams::self_weight: the point's own weight is the largest of its other candidates'
+// (added after the walk), on the same inputs. The tolerances above hold unchanged: the own
+// weight is one of the other weights, computed the same way.
+void Stages::SelfWeightSimilarityMatchesReference() {
+  StageParams sp = t_->sp;
+  sp.self_weight = 1.f;
+  auto ref = simfilter::pipeline::make_reference_backend();
+  auto ocl = simfilter::pipeline::make_opencl_backend(shared_context());
+  StageOutputs s{t_->similarity.ref, t_->similarity.ref};
+  ref->similarity(t_->smooth_tree, sp, s.ref);
+  ocl->similarity(t_->smooth_tree, sp, s.ocl);
+  compare_similarity(s, data_.cloud.name + " similarity (self weight 1)");
+  // The option is in effect: every non-isolated point's weight sum drops below the paper's
+  // (its own weight 1 replaced by at most 1), and for most points strictly.
+  std::size_t lower = 0, active = 0;
+  for (std::size_t k = 0; k < s.ref.n; ++k) {
+    if (s.ref.flags[k] & SF_FLAG_ISOLATED) continue;
+    ++active;
+    EXPECT_LE(s.ref.wsum[k], t_->similarity.ref.wsum[k] * (1.0f + 1e-6f)) << "point " << k;
+    lower += s.ref.wsum[k] < t_->similarity.ref.wsum[k];
+  }
+  EXPECT_GT(lower, active / 2) << data_.cloud.name;
 }
 
 void Stages::BilateralStepMatchesReference() {
@@ -466,6 +495,7 @@ TEST_P(Stages, DescriptorAndSimilarityStagesMatchReference) {
   ShepardDescriptorsMatchReference();
   RbfSolveDescriptorsMatchReference();
   SimilarityMatchesReference();
+  SelfWeightSimilarityMatchesReference();
 }
 
 INSTANTIATE_TEST_SUITE_P(Clouds, Stages, ::testing::Values("cube", "cylinder", "fandisk", "bunny"));

@@ -1,6 +1,7 @@
 // test_reference_stages.cpp: each reference stage on hand-made configurations with known answers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <functional>
@@ -333,6 +334,75 @@ TEST(ReferenceStages, WeightsOfIdenticalAndOppositeDescriptors) {
   }
   EXPECT_GT(w_opp, 0.01);  // the configuration actually tests a weight strictly inside (0, 1)
   EXPECT_LT(w_opp, 0.9);
+}
+
+// self_weight > 0 (non-local means' self weight): each point's own weight is self_weight x the
+// largest weight among its other candidates instead of exp(0) = 1, and it is 1 when every other
+// weight is 0. Six points in one cell with distinct descriptors c_i P and heights 1..6 mm.
+TEST(ReferenceStages, SelfWeightIsTheLargestOtherWeight) {
+  const std::vector<float> x = {0.1f, 0.2f, 0.3f, 0.25f, 0.15f, 0.35f},
+                           y = {0.1f, 0.1f, 0.2f, 0.3f, 0.35f, 0.15f}, z(6, 0.f);
+  const float c[6] = {1.0f, 1.3f, -0.4f, 0.2f, 2.0f, -1.1f};
+  const float P[4] = {0.01f, -0.02f, 0.005f, 0.03f};
+  for (const float self : {1.0f, 0.5f}) {
+    SCOPED_TRACE("self_weight " + std::to_string(self));
+    Rig rig;
+    rig.sp.radius = 1.f;
+    rig.sp.grid = 2;
+    rig.sp.sigma = 0.02f;
+    rig.sp.search = 1;
+    rig.sp.self_weight = self;
+    rig.load(x, y, z);
+    Buffers& b = rig.b;
+    for (std::size_t i = 0; i < 6; ++i) {
+      const std::size_t k = rig.slot(i);
+      for (int a = 0; a < 4; ++a) b.desc[k * 4 + a] = c[i] * P[a];
+      b.nx[k] = 0.f, b.ny[k] = 0.f, b.nz[k] = 1.f;
+      b.t1x[k] = 1.f, b.t1y[k] = 0.f, b.t1z[k] = 0.f;
+      b.vx[k] = 0.f, b.vy[k] = 0.f, b.vz[k] = 0.001f * static_cast<float>(i + 1);
+    }
+    rig.be->similarity(rig.tree, rig.sp, b);
+    double p2 = 0.0;  // |P|^2
+    for (float a : P) p2 += static_cast<double>(a) * a;
+    for (std::size_t i = 0; i < 6; ++i) {
+      double wmax = 0.0, ws = 0.0, hs = 0.0;
+      for (std::size_t j = 0; j < 6; ++j) {
+        if (j == i) continue;
+        const double dc = static_cast<double>(c[i]) - c[j];
+        const double w = std::exp(-(dc * dc * p2 / 4.0) / (0.02 * 0.02));
+        wmax = std::max(wmax, w);
+        ws += w;
+        hs += w * 0.001 * static_cast<double>(j + 1);
+      }
+      ws += self * wmax;
+      hs += self * wmax * 0.001 * static_cast<double>(i + 1);
+      const std::size_t k = rig.slot(i);
+      EXPECT_EQ(b.ncand[k], 6u) << "point " << i;
+      EXPECT_NEAR(b.wsum[k], ws, 1e-5 * ws) << "point " << i;
+      EXPECT_NEAR(b.oz[k], hs / ws, 1e-8) << "point " << i;
+      EXPECT_LT(wmax, 0.95) << "point " << i;  // the own weight is really below exp(0) = 1
+    }
+  }
+  // Every other weight underflows to 0: the own weight is 1 and the point keeps its height.
+  Rig rig;
+  rig.sp.radius = 1.f;
+  rig.sp.grid = 2;
+  rig.sp.sigma = 1e-6f;
+  rig.sp.self_weight = 1.f;
+  rig.load(x, y, z);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const std::size_t k = rig.slot(i);
+    for (int a = 0; a < 4; ++a) rig.b.desc[k * 4 + a] = c[i] * P[a];
+    rig.b.nx[k] = 0.f, rig.b.ny[k] = 0.f, rig.b.nz[k] = 1.f;
+    rig.b.t1x[k] = 1.f, rig.b.t1y[k] = 0.f, rig.b.t1z[k] = 0.f;
+    rig.b.vx[k] = 0.f, rig.b.vy[k] = 0.f, rig.b.vz[k] = 0.001f * static_cast<float>(i + 1);
+  }
+  rig.be->similarity(rig.tree, rig.sp, rig.b);
+  for (std::size_t i = 0; i < 6; ++i) {
+    const std::size_t k = rig.slot(i);
+    EXPECT_EQ(rig.b.wsum[k], 1.f) << "point " << i;
+    EXPECT_NEAR(rig.b.oz[k], 0.001 * static_cast<double>(i + 1), 1e-9) << "point " << i;
+  }
 }
 
 TEST(ReferenceStages, HeightsAreAveragedAsLocalCoordinates) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "common/sf_morton.h"
@@ -313,8 +314,14 @@ class OpenCLBackend final : public StageBackend {
     const std::size_t gg = static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid);
     if (b.desc.size() < n * gg) throw ComputeError("similarity: descriptors missing");
     const float inv_s2 = 1.0f / (p.sigma * p.sigma);
-    const std::string opts =
+    std::string opts =
         "-DGRID=" + std::to_string(p.grid) + " -DSF_SIM_TILE=" + std::to_string(kSimilarityTile);
+    if (p.self_weight > 0.f) {
+      // Exact: a hexadecimal float literal (the kernel multiplies it as a float, as the host).
+      char lit[48];
+      std::snprintf(lit, sizeof lit, "%af", static_cast<double>(p.self_weight));
+      opts += std::string(" -DSF_SELF_WEIGHT=") + lit;
+    }
     const cl_int search = p.search;
     for (const Batch& bt : plan(tree, search, gg * sizeof(float), sizeof(float))) {
       const TreeBuffers tb = tree_for(t, bt);

@@ -137,6 +137,8 @@ void validate(const DenoiseParams& p) {
   if (p.grid < 2 || p.grid > kMaxGrid) bad("grid must be in [2, " + std::to_string(kMaxGrid) + "]");
   if (!(p.sigma >= 0.0) || !std::isfinite(p.sigma)) bad("sigma must be >= 0 (0 = automatic)");
   if (!(p.sigma_scale > 0.0) || !std::isfinite(p.sigma_scale)) bad("sigma-scale must be > 0");
+  if (!(p.self_weight >= 0.0) || !std::isfinite(p.self_weight))
+    bad("self-weight must be >= 0 (0 = weight 1, as the paper)");
   if (p.search < 0 || p.search > 8) bad("search must be in [0, 8]");
   if (!(p.cell_scale >= 1.0 && p.cell_scale <= 8.0)) bad("cell-scale must be in [1, 8]");
   if (!(p.rbf_width > 0.0) || !std::isfinite(p.rbf_width)) bad("rbf-width must be > 0");
@@ -205,6 +207,7 @@ StageParams stage_params(const DenoiseParams& p, float radius) {
   sp.descriptor_value = p.descriptor_value;
   sp.interpolation = p.interpolation;
   sp.rbf_width = static_cast<float>(p.rbf_width);
+  sp.self_weight = static_cast<float>(p.self_weight);
   sp.rbf_samples = p.rbf_samples;
   sp.rbf_ridge = static_cast<float>(p.rbf_ridge);
   sp.frame_gap = static_cast<float>(p.frame_gap);

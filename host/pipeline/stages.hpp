@@ -53,8 +53,9 @@ struct StageParams {
   NormalOrientation orientation = NormalOrientation::AwayFromCentroid;
   float orient_point[3] = {0.f, 0.f, 0.f};  ///< centroid or viewpoint, relative to the origin
   float sigma = 0.f;                        ///< similarity width (length)
-  float sigma_d = 0.f;                      ///< bilateral spatial width (length)
-  float sigma_n = 0.f;                      ///< bilateral normal-offset width (length)
+  float self_weight = 0.f;  ///< similarity: 0 = own weight 1; > 0 = that x max of the others
+  float sigma_d = 0.f;      ///< bilateral spatial width (length)
+  float sigma_n = 0.f;      ///< bilateral normal-offset width (length)
 };
 
 /// Largest nearest-sample count of the ridge RBF solve (bounds private arrays in kernels).
@@ -75,7 +76,7 @@ struct Buffers {
   std::vector<float> inx, iny, inz;  ///< input normals (only for NormalOrientation::InputNormals)
   std::vector<std::uint8_t> flags;   ///< SF_FLAG_* bits
   std::vector<float> desc;           ///< descriptors: point k's node (i, j) at k*G*G + j*G + i
-  std::vector<float> wsum;           ///< similarity: sum of weights (>= 1: self included)
+  std::vector<float> wsum;           ///< similarity: sum of weights (self included)
   std::vector<std::uint32_t> ncand;  ///< similarity: candidates visited (self included)
   std::vector<float> ox, oy, oz;     ///< output positions
   std::vector<std::uint32_t> input_index;  ///< working index -> index in the caller's cloud
@@ -136,7 +137,10 @@ class StageBackend {
   /// tree.candidates(p_S, search) (p included), d2 = (sum_k (P_k(p) - P_k(q))^2) * (1/G^2) (nodes
   /// in index order), w = SF_EXP(-(d2 * (1 / sigma^2))), v(q) = (<V,t1>, <V,t2>, <V,n>)(q) in q's
   /// frame, delta = sum(w v) / sum(w), o = p_S + ((delta_x t1 + delta_y t2) + delta_z n), t2 = n x
-  /// t1. Isolated points: o = p (not moved), wsum = 0, ncand = 0.
+  /// t1. Isolated points: o = p (not moved), wsum = 0, ncand = 0. With p.self_weight > 0 the
+  /// point itself is skipped in the walk (wmax = the largest other w, taken as
+  /// `wmax = w > wmax ? w : wmax` from 0) and added after it, last, with w = p.self_weight *
+  /// wmax (1 if wmax == 0).
   virtual void similarity(const Octree& tree, const StageParams& p, Buffers& b) = 0;
 
   /// One bilateral step (ALGORITHM.md section 7). Reads tree.sorted_* (== b.p*), writes b.o*:

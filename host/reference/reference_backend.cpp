@@ -260,6 +260,7 @@ class ReferenceBackend final : public StageBackend {
       tree.candidates(s.x, s.y, s.z, p.search, cand);
       const float* dk = &b.desc[k * gg];
       float sw = 0.f, sx = 0.f, sy = 0.f, sz = 0.f;
+      float wmax = 0.f;  // largest weight of the other candidates (self_weight > 0)
       std::uint32_t count = 0;
       for (std::uint32_t q : cand) {
         if (b.flags[q] & SF_FLAG_ISOLATED) continue;
@@ -271,10 +272,23 @@ class ReferenceBackend final : public StageBackend {
         }
         d2 = d2 * inv_gg;
         const float w = SF_EXP(-(d2 * inv_s2));
+        if (p.self_weight > 0.f) {
+          if (q == k) continue;  // added after the walk, once its weight is known
+          wmax = w > wmax ? w : wmax;
+        }
         sw = sw + w;
         sx = sx + w * lx[q];
         sy = sy + w * ly[q];
         sz = sz + w * lz[q];
+        ++count;
+      }
+      if (p.self_weight > 0.f) {
+        // Non-local means' self weight: as large as the best other match, not exp(0) = 1.
+        const float w = wmax > 0.f ? p.self_weight * wmax : 1.f;
+        sw = sw + w;
+        sx = sx + w * lx[k];
+        sy = sy + w * ly[k];
+        sz = sz + w * lz[k];
         ++count;
       }
       const float dx = sx / sw, dy = sy / sw, dz = sz / sw;

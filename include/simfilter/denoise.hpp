@@ -82,11 +82,16 @@ struct DenoiseParams {
   double sigma_scale_stopped = 0.2;  ///< sigma_scale of a pass whose MCM stopped early (V then
                                      ///< also holds shrinkage; bench/quality, MCM base: PU-Net
                                      ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
-  int search = 2;           ///< candidate block half-width, in cells (1 = the 27-cell block;
-                            ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
-  double cell_scale = 1.2;  ///< octree cell edge, in radii (>= 1): with `search`, the size of
-                            ///< the candidate block (bench/throughput: 1.0 is faster but 1.7%
-                            ///< worse on the 100k cube and cylinder)
+  double self_weight = 0.0;  ///< similarity weight of the point itself among its candidates:
+                             ///< 0 = exp(0) = 1, as the paper (it dominates when sigma is
+                             ///< small); > 0 = self_weight x the largest weight of its other
+                             ///< candidates (non-local means' usual fix at 1; 1 when all those
+                             ///< weights are 0)
+  int search = 2;            ///< candidate block half-width, in cells (1 = the 27-cell block;
+                             ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
+  double cell_scale = 1.2;   ///< octree cell edge, in radii (>= 1): with `search`, the size of
+                             ///< the candidate block (bench/throughput: 1.0 is faster but 1.7%
+                             ///< worse on the 100k cube and cylinder)
   DescriptorValue descriptor_value = DescriptorValue::HeightOfV;    ///< what the nodes sample
   Interpolation interpolation = Interpolation::NormalizedGaussian;  ///< samples -> nodes
   double rbf_width = 1.0;   ///< interpolation kernel width, in grid spacings (2r / grid)
