@@ -2,9 +2,10 @@
 // cube.
 //
 // The margins come from bench/quality/RESULTS.md ("CI guard"): on a 30k-point cube with noise
-// 0.5% of the bbox diagonal (k = 30), default denoise measured 0.937 (surface) and 0.816
-// (edge) of our bilateral at its best setting there; this test's own sampling of the same
-// cube measures 0.945 and 0.837. The bounds leave about 1.5% and 5% of slack.
+// 0.5% of the bbox diagonal (k = 30), default denoise (self weight 1, interpolation width 0.4)
+// measured 0.718 (surface) and 0.648 (edge) of our bilateral at its best setting there; this
+// test's own sampling of the same cube measures 0.707 and 0.649. The bounds leave about 1.5%
+// (of the bench's ratio) and 5% of slack.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -28,8 +29,8 @@ constexpr double kEdgeBand = 0.02;    // edge points: within 2% of the side from
 constexpr int kBilateralIterations = 2;
 constexpr double kBilateralSigmaNScale = 2.0;
 // Measured ratios (denoise / bilateral) plus slack; see RESULTS.md.
-constexpr double kMaxSurfaceRatio = 0.96;
-constexpr double kMaxEdgeRatio = 0.88;
+constexpr double kMaxSurfaceRatio = 0.73;
+constexpr double kMaxEdgeRatio = 0.68;
 
 // Uniform in [0, 1) from the 32-bit Mersenne twister, whose output sequence the standard fixes
 // (std::uniform_real_distribution and std::normal_distribution are not portable).
@@ -141,12 +142,12 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnNoisyCube) {
 constexpr std::size_t kSparsePoints = 3000;
 constexpr double kSparseNoise = 0.01;  // of the radius, per coordinate
 // Measured here: noisy 9.94e-3; default denoise (MCM stops after 1 step, so every pass uses
-// the bilateral base) 2.120e-3; the MCM base with the early stop 1.829e-3 (1 step kept); the
-// MCM base without it 2.346e-3; our bilateral, better of 2 and 3 iterations, 9.116e-3.
+// the bilateral base) 2.123e-3; the MCM base with the early stop 1.848e-3 (1 step kept); the
+// MCM base without it 2.343e-3; our bilateral, better of 2 and 3 iterations, 9.116e-3.
 // Bounds: the measured ratios plus slack.
 constexpr double kMaxSparseRatio = 0.3;    // default / bilateral (measured 0.233)
-constexpr double kMaxDefaultRatio = 0.95;  // default / MCM without the stop (measured 0.904)
-constexpr double kMaxStopRatio = 0.85;     // MCM with the stop / without (measured 0.778)
+constexpr double kMaxDefaultRatio = 0.95;  // default / MCM without the stop (measured 0.906)
+constexpr double kMaxStopRatio = 0.85;     // MCM with the stop / without (measured 0.789)
 
 TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {
   SCOPED_TRACE("seed " + std::to_string(kSeed) + ", " + std::to_string(kSparsePoints) + " points");

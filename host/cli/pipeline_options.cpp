@@ -148,8 +148,8 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "Factor of the automatic similarity width (unitless)")
       ->capture_default_str();
   sub->add_option("--self-weight", o.params.self_weight,
-                  "Similarity weight of a point itself: 0 = 1 (exp(0), as the paper), > 0 = this "
-                  "x the largest weight of its other candidates")
+                  "Similarity weight of a point itself: this x the largest weight of its other "
+                  "candidates (non-local means); 0 = 1 (exp(0), as the paper)")
       ->capture_default_str();
   sub->add_option("--search", o.params.search,
                   "Candidate block half-width in octree cells (1 = the 27-cell block)")

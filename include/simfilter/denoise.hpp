@@ -82,11 +82,13 @@ struct DenoiseParams {
   double sigma_scale_stopped = 0.2;  ///< sigma_scale of a pass whose MCM stopped early (V then
                                      ///< also holds shrinkage; bench/quality, MCM base: PU-Net
                                      ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
-  double self_weight = 0.0;  ///< similarity weight of the point itself among its candidates:
-                             ///< 0 = exp(0) = 1, as the paper (it dominates when sigma is
-                             ///< small); > 0 = self_weight x the largest weight of its other
-                             ///< candidates (non-local means' usual fix at 1; 1 when all those
-                             ///< weights are 0)
+  double self_weight = 1.0;  ///< similarity weight of the point itself among its candidates:
+                             ///< > 0 = self_weight x the largest weight of its other candidates
+                             ///< (non-local means' usual choice; 1 when all those weights are
+                             ///< 0); 0 = exp(0) = 1, as the paper, which outweighs every real
+                             ///< match when the descriptors are noisy (bench/quality: with
+                             ///< rbf_width 0.4, -1.8 % / -0.8 % RMSE on the 100k cube /
+                             ///< cylinder; at rbf_width 0.5, 0.5 and 2 within 0.2 % of 1)
   int search = 2;            ///< candidate block half-width, in cells (1 = the 27-cell block;
                              ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
   double cell_scale = 1.2;   ///< octree cell edge, in radii (>= 1): with `search`, the size of
@@ -94,7 +96,9 @@ struct DenoiseParams {
                              ///< worse on the 100k cube and cylinder)
   DescriptorValue descriptor_value = DescriptorValue::HeightOfV;    ///< what the nodes sample
   Interpolation interpolation = Interpolation::NormalizedGaussian;  ///< samples -> nodes
-  double rbf_width = 1.0;   ///< interpolation kernel width, in grid spacings (2r / grid)
+  double rbf_width = 0.4;   ///< interpolation kernel width, in grid spacings (2r / grid)
+                            ///< (bench/quality, with self_weight 1: 100k cube 2.029 against
+                            ///< 2.107 at 1, edges 4.04 against 4.28; 0.5 and 0.3 within 0.6 %)
   int rbf_samples = 32;     ///< RbfSolve: nearest samples in the system (4..64)
   double rbf_ridge = 0.1;   ///< RbfSolve: ridge added to the unit kernel diagonal (unitless;
                             ///< 1e-3 interpolates the noise itself)
