@@ -1,19 +1,18 @@
 /* bilateral.cl: one step of the bilateral point filter on ball neighbourhoods (ALGORITHM.md
  * section 7): move along the PCA normal by the weighted mean normal offset. */
 #pragma OPENCL FP_CONTRACT OFF
-#include "common/sf_morton.h"
-#include "common/sf_geom.h"
 #include "common/sf_block.h"
+#include "common/sf_geom.h"
+#include "common/sf_morton.h"
 
 #ifndef WG_SIZE
 #define WG_SIZE 64
 #endif
 
-__kernel void bilateral_step(uint first, uint count, uint base, __global const float *px,
-                             __global const float *py, __global const float *pz, SF_TREE_ARGS,
-                             float r, float inv2d, float inv2n,
-                             __global float *ox, __global float *oy, __global float *oz,
-                             __global uchar *flags) {
+__kernel void bilateral_step(uint first, uint count, uint base, __global const float* px,
+                             __global const float* py, __global const float* pz, SF_TREE_ARGS,
+                             float r, float inv2d, float inv2n, __global float* ox,
+                             __global float* oy, __global float* oz, __global uchar* flags) {
   uint g = get_global_id(0);
   if (g >= count) return;
   const float r2 = r * r; /* as the host computes it */
@@ -47,4 +46,63 @@ __kernel void bilateral_step(uint first, uint count, uint base, __global const f
   ox[g] = o.x;
   oy[g] = o.y;
   oz[g] = o.z;
+}
+
+/* bilateral_step for a tile of up to 16 points of one cell per work-item, lane by lane the
+ * operations of bilateral_step in its order (same bits): the ball PCA by sf_tile_ball_sums,
+ * the normal by the float16 solver, then the weighted normal offset over the tile's walk
+ * (sf_exp16: sf_exp lane by lane; a term outside a lane's ball selected away). tiles: three
+ * entries per tile, the batch index of its first point (its points are consecutive), its point
+ * count and its cell-table index; points at window slot g + off (off = first - base). */
+__kernel void bilateral_step_tiles(uint ntiles, __global const uint* tiles, uint off, uint base,
+                                   __global const float* px, __global const float* py,
+                                   __global const float* pz, SF_TREE_ARGS, float r, float inv2d,
+                                   float inv2n, __global float* ox, __global float* oy,
+                                   __global float* oz, __global uchar* flags) {
+  uint t = get_global_id(0);
+  if (t >= ntiles) return;
+  const float r2 = r * r; /* as the host computes it */
+  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
+  uint ls[SF_TILE];
+  for (uint l = 0; l < SF_TILE; ++l) ls[l] = g0 + off + (l < n ? l : 0u);
+  const sf_tile tl = sf_tile_load(ls, n, r, px, py, pz, grid_min_x, grid_min_y, grid_min_z,
+                                  grid_inv_cell, grid_dim);
+  sf_tile_sums b =
+      sf_tile_ball_sums(ls, n, home, r, r2, px, py, pz, base, grid_min_x, grid_min_y, grid_min_z,
+                        grid_inv_cell, grid_dim, cell_start, cell_count, cell_nbr);
+  float16 e[12];
+  sf_eig_sym3_raw_f16(b.a00, b.a01, b.a02, b.a11, b.a12, b.a22, e);
+  const float16 nx = e[3], ny = e[4], nz = e[5]; /* sf_eig_sym3(M).vec[0] */
+  __global const uint* nbr = cell_nbr + (size_t)home * 27u;
+  float16 ws = (float16)0.0f, acc = (float16)0.0f;
+  SF_FOR_TILE_CELLS(tl, nbr, s0, s1) {
+    for (uint s = s0; s < s1; ++s) {
+      const uint q = s - base;
+      const float qx = px[q], qy = py[q], qz = pz[q];
+      const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;
+      const int16 in = dx * dx + dy * dy + dz * dz <= r2;
+      if (!sf_any16(in)) continue;
+      const float16 ex = qx - tl.x, ey = qy - tl.y, ez = qz - tl.z; /* d = q - p */
+      const float16 dd2 = ex * ex + ey * ey + ez * ez;
+      const float16 dn = nx * ex + ny * ey + nz * ez;
+      const float16 w = sf_exp16(-(dd2 * inv2d)) * sf_exp16(-(dn * dn * inv2n));
+      ws = select(ws, ws + w, in);
+      acc = select(acc, acc + w * dn, in);
+    }
+  }
+  const float16 f = acc / ws;
+  float o[3][SF_TILE];
+  int k[SF_TILE];
+  vstore16(tl.x + nx * f, 0, o[0]);
+  vstore16(tl.y + ny * f, 0, o[1]);
+  vstore16(tl.z + nz * f, 0, o[2]);
+  vstore16(b.k, 0, k);
+  for (uint l = 0; l < n; ++l) {
+    const uint g = g0 + l;
+    const int ok = (uint)k[l] >= SF_MIN_BALL;
+    ox[g] = ok ? o[0][l] : px[ls[l]];
+    oy[g] = ok ? o[1][l] : py[ls[l]];
+    oz[g] = ok ? o[2][l] : pz[ls[l]];
+    if (!ok) flags[g] = (uchar)(flags[g] | SF_FLAG_BILATERAL);
+  }
 }

@@ -1,7 +1,8 @@
-// test_opencl_tiles.cpp: the tiled ball kernels of MCM, normals and frames (up to 16 points of a
-// cell per work-item, their sums on vector lanes) give the reference's bits where the tiling has
-// its own code paths: cells of more than one tile, tiles whose shared candidate list overflows,
-// balls larger than the per-point member cache, isolated points, and points on the grid's border.
+// test_opencl_tiles.cpp: the tiled ball kernels of MCM, normals, frames and the bilateral step (up
+// to 16 points of a cell per work-item, their sums on vector lanes) give the reference's bits where
+// the tiling has its own code paths: cells of more than one tile, tiles whose shared candidate list
+// overflows, balls larger than the per-point member cache, isolated points, and points on the
+// grid's border.
 #include <cstring>
 
 #include "test_opencl_support.hpp"
@@ -95,6 +96,17 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   expect_same(rf.t1y, of.t1y, "t1 y");
   expect_same(rf.t1z, of.t1z, "t1 z");
   EXPECT_EQ(rf.flags, of.flags) << "frames";
+  // One bilateral step (the smooth base where MCM stops early) on the same tree.
+  sp.sigma_d = sp.radius / 2;
+  sp.sigma_n = sp.radius / 20;
+  Buffers rb = b, ob = b;
+  for (auto* v : {&rb.ox, &rb.oy, &rb.oz, &ob.ox, &ob.oy, &ob.oz}) v->assign(b.n, 0.f);
+  ref->bilateral_step(tree, sp, rb);
+  ocl->bilateral_step(tree, sp, ob);
+  expect_same(rb.ox, ob.ox, "bilateral x");
+  expect_same(rb.oy, ob.oy, "bilateral y");
+  expect_same(rb.oz, ob.oz, "bilateral z");
+  EXPECT_EQ(rb.flags, ob.flags) << "bilateral";
   std::size_t no_frame = 0;
   for (auto f : rn.flags) no_frame += (f & SF_FLAG_ISOLATED) != 0;
   EXPECT_GE(no_frame, 30u) << "isolated balls in the normals stage";

@@ -372,10 +372,14 @@ class OpenCLBackend final : public StageBackend {
            z = window(tree, tree.sorted_z(), bt);
       auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
-      Kernel k = kernel("bilateral.cl", "", "bilateral_step");
-      Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << inv2d << inv2n
-              << ox << oy << oz << fl;
-      launch(k, bt.count);
+      // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
+      const std::vector<cl_uint> tl = cell_tiles(tree, bt, kMcmTile);
+      const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
+      auto tiles = ctx_->upload(tl);
+      Kernel k = kernel("bilateral.cl", "", "bilateral_step_tiles");
+      Args(k) << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y
+              << z << tb << p.radius << inv2d << inv2n << ox << oy << oz << fl;
+      launch(k, ntiles);
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);
       fetch(oz, b.oz.data() + bt.first, bt.count);
