@@ -62,9 +62,8 @@ __kernel void bilateral_step_tiles(uint ntiles, __global const uint* tiles, uint
   uint t = get_global_id(0);
   if (t >= ntiles) return;
   const float r2 = r * r; /* as the host computes it */
-  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
-  uint ls[SF_TILE];
-  for (uint l = 0; l < SF_TILE; ++l) ls[l] = g0 + off + (l < n ? l : 0u);
+  uint g0, n, home, ls[SF_TILE];
+  sf_tile_slots(tiles, t, off, &g0, &n, &home, ls);
   const sf_tile tl = sf_tile_load(ls, n, r, px, py, pz, grid_min_x, grid_min_y, grid_min_z,
                                   grid_inv_cell, grid_dim);
   sf_tile_sums b =

@@ -97,11 +97,10 @@ __kernel void frames_moments_tiles(uint count, uint stride, uint ntiles, __globa
     for (uint g = count; g < stride; ++g) sf_store_sym3(mom, stride, g, sf_sym3_zero());
   if (t >= ntiles) return;
   const float r2 = r * r; /* as the host computes it */
-  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
-  uint ls[SF_TILE];
+  uint g0, n, home, ls[SF_TILE];
+  sf_tile_slots(tiles, t, off, &g0, &n, &home, ls);
   float ux[SF_TILE], uy[SF_TILE], uz[SF_TILE];
   for (uint l = 0; l < SF_TILE; ++l) {
-    ls[l] = g0 + off + (l < n ? l : 0u);
     ux[l] = nx[ls[l]];
     uy[l] = ny[ls[l]];
     uz[l] = nz[ls[l]];
@@ -112,12 +111,7 @@ __kernel void frames_moments_tiles(uint count, uint stride, uint ntiles, __globa
       sf_tile_normal_sums(tl, vload16(0, ux), vload16(0, uy), vload16(0, uz), home, r2, px, py, pz,
                           nx, ny, nz, flags_in, base, cell_start, cell_count, cell_nbr);
   float o[6][SF_TILE];
-  vstore16(c.a00, 0, o[0]);
-  vstore16(c.a01, 0, o[1]);
-  vstore16(c.a02, 0, o[2]);
-  vstore16(c.a11, 0, o[3]);
-  vstore16(c.a12, 0, o[4]);
-  vstore16(c.a22, 0, o[5]);
+  sf_tile_store_cov(&c, &o[0][0]);
   for (uint l = 0; l < n; ++l) {
     const uint g = g0 + l;
     const int isolated = (flags_in[ls[l]] & SF_FLAG_ISOLATED) != 0;

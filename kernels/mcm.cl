@@ -148,9 +148,8 @@ __kernel void mcm_moments_tiles(uint count, uint ntiles, __global const uint* ti
   uint t = get_global_id(0);
   if (t >= ntiles) return;
   const float r2 = r * r; /* as the host computes it */
-  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
-  uint ls[SF_TILE];
-  for (uint l = 0; l < SF_TILE; ++l) ls[l] = g0 + off + (l < n ? l : 0u);
+  uint g0, n, home, ls[SF_TILE];
+  sf_tile_slots(tiles, t, off, &g0, &n, &home, ls);
   sf_tile_sums b =
       sf_tile_ball_sums(ls, n, home, r, r2, px, py, pz, base, grid_min_x, grid_min_y, grid_min_z,
                         grid_inv_cell, grid_dim, cell_start, cell_count, cell_nbr);
@@ -160,12 +159,7 @@ __kernel void mcm_moments_tiles(uint count, uint ntiles, __global const uint* ti
   vstore16(b.mx, 0, o[0]);
   vstore16(b.my, 0, o[1]);
   vstore16(b.mz, 0, o[2]);
-  vstore16(b.a00, 0, o[3]);
-  vstore16(b.a01, 0, o[4]);
-  vstore16(b.a02, 0, o[5]);
-  vstore16(b.a11, 0, o[6]);
-  vstore16(b.a12, 0, o[7]);
-  vstore16(b.a22, 0, o[8]);
+  sf_tile_store_cov(&b, &o[3][0]);
   for (uint l = 0; l < n; ++l) {
     const uint g = g0 + l;
     const int isolated = (uint)k[l] < SF_MIN_BALL;

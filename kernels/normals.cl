@@ -57,21 +57,15 @@ __kernel void normals_moments_tiles(uint count, uint stride, uint ntiles,
     }
   if (t >= ntiles) return;
   const float r2 = r * r; /* as the host computes it */
-  const uint g0 = tiles[3 * t], n = tiles[3 * t + 1], home = tiles[3 * t + 2];
-  uint ls[SF_TILE];
-  for (uint l = 0; l < SF_TILE; ++l) ls[l] = g0 + off + (l < n ? l : 0u);
+  uint g0, n, home, ls[SF_TILE];
+  sf_tile_slots(tiles, t, off, &g0, &n, &home, ls);
   sf_tile_sums b =
       sf_tile_ball_sums(ls, n, home, r, r2, px, py, pz, base, grid_min_x, grid_min_y, grid_min_z,
                         grid_inv_cell, grid_dim, cell_start, cell_count, cell_nbr);
   int k[SF_TILE];
   float o[6][SF_TILE];
   vstore16(b.k, 0, k);
-  vstore16(b.a00, 0, o[0]);
-  vstore16(b.a01, 0, o[1]);
-  vstore16(b.a02, 0, o[2]);
-  vstore16(b.a11, 0, o[3]);
-  vstore16(b.a12, 0, o[4]);
-  vstore16(b.a22, 0, o[5]);
+  sf_tile_store_cov(&b, &o[0][0]);
   for (uint l = 0; l < n; ++l) {
     const uint g = g0 + l;
     const int ok = (uint)k[l] >= SF_MIN_BALL;

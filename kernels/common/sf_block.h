@@ -273,6 +273,17 @@ inline sf_tile sf_tile_load(const uint* ls, uint n, float r, __global const floa
   return t;
 }
 
+/* Tile t of a host tile list (three entries per tile: the batch index g0 of its first point, its
+ * point count n, its cell-table index home; its points are consecutive) and the window slots of
+ * its lanes, ls[l] = g0 + off + l (lanes n .. 15 repeat point 0). */
+inline void sf_tile_slots(__global const uint* tiles, uint t, uint off, uint* g0, uint* n,
+                          uint* home, uint* ls) {
+  *g0 = tiles[3 * t];
+  *n = tiles[3 * t + 1];
+  *home = tiles[3 * t + 2];
+  for (uint l = 0; l < SF_TILE; ++l) ls[l] = *g0 + off + (l < *n ? l : 0u);
+}
+
 /* for (each non-empty cell of tile T's walk, canonical order) with its slot range [S0, S1);
  * NBR: the home cell's 27 entries of cell_nbr. Needs cell_start and cell_count in scope. */
 #define SF_FOR_TILE_CELLS(T, NBR, S0, S1)                                             \
@@ -293,6 +304,17 @@ typedef struct {
   int16 k;
   float16 mx, my, mz, a00, a01, a02, a11, a12, a22;
 } sf_tile_sums;
+
+/* The six covariance fields of S (a00, a01, a02, a11, a12, a22) as rows of SF_TILE lanes, o[j *
+ * SF_TILE + l], for the per-lane output loops. */
+inline void sf_tile_store_cov(const sf_tile_sums* s, float* o) {
+  vstore16(s->a00, 0, o);
+  vstore16(s->a01, 0, o + SF_TILE);
+  vstore16(s->a02, 0, o + 2 * SF_TILE);
+  vstore16(s->a11, 0, o + 3 * SF_TILE);
+  vstore16(s->a12, 0, o + 4 * SF_TILE);
+  vstore16(s->a22, 0, o + 5 * SF_TILE);
+}
 
 /* The second pass's term of candidate slot Q for the lanes whose ball holds it. */
 #define SF_TILE_OUTER(Q)                                                                     \
