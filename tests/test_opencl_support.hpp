@@ -192,6 +192,20 @@ struct PipelineTrace {
   simfilter::Octree smooth_tree, noisy_tree;
 };
 
+// The pipeline's buffers at the start of a pass over c: input and smooth positions equal, no
+// flags, identity input order.
+inline Buffers input_buffers(const Cloud& c) {
+  Buffers b;
+  b.n = c.size();
+  b.px = b.sx = c.x;
+  b.py = b.sy = c.y;
+  b.pz = b.sz = c.z;
+  b.flags.assign(b.n, 0);
+  b.input_index.resize(b.n);
+  std::iota(b.input_index.begin(), b.input_index.end(), 0u);
+  return b;
+}
+
 // Runs MCM (iterations), then the analysis and similarity on the reference's smooth cloud.
 inline PipelineTrace trace_pipeline(const Cloud& c, StageBackend& ref, StageBackend& ocl,
                                     int iterations, int grid, bool rbf) {
@@ -203,14 +217,7 @@ inline PipelineTrace trace_pipeline(const Cloud& c, StageBackend& ref, StageBack
   sp.grid = grid;
   sp.interpolation = rbf ? Interpolation::RbfSolve : Interpolation::NormalizedGaussian;
   sp.orientation = NormalOrientation::AwayFromCentroid;
-  Buffers b;
-  b.n = c.size();
-  b.px = b.sx = c.x;
-  b.py = b.sy = c.y;
-  b.pz = b.sz = c.z;
-  b.flags.assign(b.n, 0);
-  b.input_index.resize(b.n);
-  std::iota(b.input_index.begin(), b.input_index.end(), 0u);
+  Buffers b = input_buffers(c);
   Octree tree;
   for (int it = 0; it < iterations; ++it) {
     // Odd steps with the ball-boundary taper (DenoiseParams::mcm_taper): both weightings compared.

@@ -48,14 +48,7 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   auto ocl = simfilter::pipeline::make_opencl_backend(shared_context());
   StageParams sp;
   sp.radius = simfilter::estimate_radius(c.x.data(), c.y.data(), c.z.data(), c.size(), 30);
-  Buffers b;
-  b.n = c.size();
-  b.px = b.sx = c.x;
-  b.py = b.sy = c.y;
-  b.pz = b.sz = c.z;
-  b.flags.assign(b.n, 0);
-  b.input_index.resize(b.n);
-  std::iota(b.input_index.begin(), b.input_index.end(), 0u);
+  Buffers b = input_buffers(c);
   Octree tree;
   std::size_t largest_cell = 0, isolated = 0;
   for (int it = 0; it < 3; ++it) {

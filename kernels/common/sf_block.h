@@ -316,6 +316,18 @@ inline void sf_tile_store_cov(const sf_tile_sums* s, float* o) {
   vstore16(s->a22, 0, o + 5 * SF_TILE);
 }
 
+/* a.. += (ex, ey, ez) (ex, ey, ez)^T on the lanes of mask IN, the others kept (select: a masked
+ * term is never added as zero). */
+#define SF_TILE_ADD_OUTER(IN, EX, EY, EZ)       \
+  {                                             \
+    a00 = select(a00, a00 + (EX) * (EX), (IN)); \
+    a01 = select(a01, a01 + (EX) * (EY), (IN)); \
+    a02 = select(a02, a02 + (EX) * (EZ), (IN)); \
+    a11 = select(a11, a11 + (EY) * (EY), (IN)); \
+    a12 = select(a12, a12 + (EY) * (EZ), (IN)); \
+    a22 = select(a22, a22 + (EZ) * (EZ), (IN)); \
+  }
+
 /* The second pass's term of candidate slot Q for the lanes whose ball holds it. */
 #define SF_TILE_OUTER(Q)                                                                     \
   {                                                                                          \
@@ -323,12 +335,7 @@ inline void sf_tile_store_cov(const sf_tile_sums* s, float* o) {
     const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;                            \
     const int16 in = dx * dx + dy * dy + dz * dz <= r2;                                      \
     const float16 ex = (qx - tl.x) - t.mx, ey = (qy - tl.y) - t.my, ez = (qz - tl.z) - t.mz; \
-    a00 = select(a00, a00 + ex * ex, in);                                                    \
-    a01 = select(a01, a01 + ex * ey, in);                                                    \
-    a02 = select(a02, a02 + ex * ez, in);                                                    \
-    a11 = select(a11, a11 + ey * ey, in);                                                    \
-    a12 = select(a12, a12 + ey * ez, in);                                                    \
-    a22 = select(a22, a22 + ez * ez, in);                                                    \
+    SF_TILE_ADD_OUTER(in, ex, ey, ez)                                                        \
   }
 
 /* The tile's points are window slots ls[0 .. n), 1 <= n <= 16, all in cell home. */
@@ -395,12 +402,7 @@ inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r
     const float16 ex = select((float16)ux, (float16)(ux * -1.0f), flip) - c.mx, \
                   ey = select((float16)uy, (float16)(uy * -1.0f), flip) - c.my, \
                   ez = select((float16)uz, (float16)(uz * -1.0f), flip) - c.mz; \
-    a00 = select(a00, a00 + ex * ex, in);                                       \
-    a01 = select(a01, a01 + ex * ey, in);                                       \
-    a02 = select(a02, a02 + ex * ez, in);                                       \
-    a11 = select(a11, a11 + ey * ey, in);                                       \
-    a12 = select(a12, a12 + ey * ez, in);                                       \
-    a22 = select(a22, a22 + ez * ez, in);                                       \
+    SF_TILE_ADD_OUTER(in, ex, ey, ez)                                           \
   }
 
 /* Covariance of the neighbour normals of a tile, as frames_moments computes it lane by lane:
