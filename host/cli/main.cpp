@@ -1,10 +1,20 @@
 // main.cpp: the simfilter command line; each subcommand lives in its own cmd_*.cpp.
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "cli/commands.hpp"
 
 int main(int argc, char** argv) {
+#if defined(__GLIBC__)
+  // A fixed threshold keeps every per-point array (>= 1 MiB) in its own mapping, returned to
+  // the system when freed. glibc's default raises the threshold on the first such free, after
+  // which arrays under 32 MiB (5e6 floats) stay in the heap and the peak grows with
+  // fragmentation (5e6 points: peak RSS 1407 -> 1298 MiB).
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
+#endif
   using namespace simfilter::cli;
   CliContext ctx;
   CLI::App app{"simfilter: similarity-based point-cloud denoising (Digne 2012)"};

@@ -341,6 +341,7 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
       b.sz.swap(b.oz);
     });
   }
+  for (auto* v : {&b.ox, &b.oy, &b.oz}) std::vector<float>().swap(*v);  // free until similarity
   for (auto& f : b.flags)  // isolated in a base step: counted as isolated in MCM
     if (f & SF_FLAG_BILATERAL)
       f = static_cast<std::uint8_t>((f & ~SF_FLAG_BILATERAL) | SF_FLAG_ISOLATED_MCM);
@@ -384,13 +385,12 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   run.timed("octree", nullptr, [&] {
     build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads);
     tree.release_scratch();  // no rebuild until the next pass: 48 bytes per point less at the peak
+    // The descriptors and the similarity outputs are sized by the stages that write them, not
+    // here: alive through normals and frames they made those stages the peak (84 B/pt at G = 4).
     const std::size_t n = b.n;
-    for (auto* v : {&b.vx, &b.vy, &b.vz, &b.nx, &b.ny, &b.nz, &b.t1x, &b.t1y, &b.t1z, &b.ox, &b.oy,
-                    &b.oz, &b.wsum})
+    for (auto* v : {&b.vx, &b.vy, &b.vz, &b.nx, &b.ny, &b.nz, &b.t1x, &b.t1y, &b.t1z})
       v->assign(n, 0.f);
-    b.ncand.assign(n, 0);
     b.grid = p.grid;
-    b.desc.assign(n * static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid), 0.f);
     for (std::size_t k = 0; k < n; ++k) {  // V = p - p_S
       b.vx[k] = b.px[k] - b.sx[k];
       b.vy[k] = b.py[k] - b.sy[k];
@@ -402,6 +402,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   run.tick("frames", f0 + 0.6 * span);
   run.timed("frames", &be, [&] { be.frames(tree, sp, b); });
   run.tick("descriptors", f0 + 0.7 * span);
+  b.desc.assign(b.n * static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid), 0.f);
   run.timed("descriptors", &be, [&] { be.descriptors(tree, sp, b); });
   run.timed("sigma", nullptr, [&] {
     if (p.sigma > 0.0) {
@@ -579,6 +580,8 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     s.report.passes = pass + 1;
     s.report.mcm_steps.push_back(steps);
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
+    for (auto* v : {&b.ox, &b.oy, &b.oz, &b.wsum}) v->assign(b.n, 0.f);
+    b.ncand.assign(b.n, 0);
     run.timed("similarity", s.backend.get(), [&] { s.backend->similarity(tree, sp, b); });
     for (auto* v : {&x, &y, &z}) v->resize(b.n);
     for (std::size_t k = 0; k < b.n; ++k) {
