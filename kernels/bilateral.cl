@@ -78,8 +78,7 @@ __kernel void bilateral_step_tiles(uint ntiles, __global const uint* tiles, uint
     for (uint s = s0; s < s1; ++s) {
       const uint q = s - base;
       const float qx = px[q], qy = py[q], qz = pz[q];
-      const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;
-      const int16 in = dx * dx + dy * dy + dz * dz <= r2;
+      const int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);
       if (!sf_any16(in)) continue;
       const float16 ex = qx - tl.x, ey = qy - tl.y, ez = qz - tl.z; /* d = q - p */
       const float16 dd2 = ex * ex + ey * ey + ez * ez;

@@ -284,6 +284,13 @@ inline void sf_tile_slots(__global const uint* tiles, uint t, uint off, uint* g0
   for (uint l = 0; l < SF_TILE; ++l) ls[l] = *g0 + off + (l < *n ? l : 0u);
 }
 
+/* The lanes of tile T whose ball (squared radius r2) holds the point (qx, qy, qz): sf_dist2 of
+ * each lane's point and q, lane by lane. */
+inline int16 sf_tile_in_ball(const sf_tile* t, float qx, float qy, float qz, float r2) {
+  const float16 dx = t->x - qx, dy = t->y - qy, dz = t->z - qz;
+  return dx * dx + dy * dy + dz * dz <= r2;
+}
+
 /* for (each non-empty cell of tile T's walk, canonical order) with its slot range [S0, S1);
  * NBR: the home cell's 27 entries of cell_nbr. Needs cell_start and cell_count in scope. */
 #define SF_FOR_TILE_CELLS(T, NBR, S0, S1)                                             \
@@ -332,8 +339,7 @@ inline void sf_tile_store_cov(const sf_tile_sums* s, float* o) {
 #define SF_TILE_OUTER(Q)                                                                     \
   {                                                                                          \
     const float qx = px[Q], qy = py[Q], qz = pz[Q];                                          \
-    const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;                            \
-    const int16 in = dx * dx + dy * dy + dz * dz <= r2;                                      \
+    const int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);                                   \
     const float16 ex = (qx - tl.x) - t.mx, ey = (qy - tl.y) - t.my, ez = (qz - tl.z) - t.mz; \
     SF_TILE_ADD_OUTER(in, ex, ey, ez)                                                        \
   }
@@ -357,9 +363,7 @@ inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r
     for (uint s = s0; s < s1; ++s) {
       const uint q = s - base;
       const float qx = px[q], qy = py[q], qz = pz[q];
-      /* sf_dist2(p, q) and sf_sub(q, p), lane by lane */
-      const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;
-      const int16 in = dx * dx + dy * dy + dz * dz <= r2;
+      const int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);
       if (!sf_any16(in)) continue;
       list[min(nl, (uint)SF_TILE_LIST - 1u)] = q;
       ++nl;
@@ -395,8 +399,7 @@ inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r
 #define SF_TILE_NORMAL_OUTER(Q)                                                 \
   {                                                                             \
     const float qx = px[Q], qy = py[Q], qz = pz[Q];                             \
-    const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;               \
-    const int16 in = dx * dx + dy * dy + dz * dz <= r2;                         \
+    const int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);                      \
     const float ux = nx[Q], uy = ny[Q], uz = nz[Q];                             \
     const int16 flip = ux * tnx + uy * tny + uz * tnz < 0.0f;                   \
     const float16 ex = select((float16)ux, (float16)(ux * -1.0f), flip) - c.mx, \
@@ -428,8 +431,7 @@ inline sf_tile_sums sf_tile_normal_sums(const sf_tile tl, float16 tnx, float16 t
       const uint q = s - base;
       if (flags[q] & SF_FLAG_ISOLATED) continue;
       const float qx = px[q], qy = py[q], qz = pz[q];
-      const float16 dx = tl.x - qx, dy = tl.y - qy, dz = tl.z - qz;
-      const int16 in = dx * dx + dy * dy + dz * dz <= r2;
+      const int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);
       if (!sf_any16(in)) continue;
       list[min(nl, (uint)SF_TILE_LIST - 1u)] = q;
       ++nl;
