@@ -310,7 +310,47 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
     p.cell_scale = scale;
     EXPECT_THROW(denoise(c, p), UsageError) << "cell_scale " << scale;
   }
+  for (double last : {-0.1, std::nan("")}) {
+    p = reference_params();
+    p.sigma_scale_last = last;
+    EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_last " << last;
+  }
   EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
+}
+
+TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
+  // Two passes: the first pass is the same whatever sigma_scale_last is, so the last pass sees
+  // the same cloud and its automatic sigma scales with sigma_scale_last / sigma_scale.
+  const std::uint64_t seed = 812;
+  std::vector<double> x, y, z;
+  noisy_cube(3000, 0.01, seed, x, y, z);
+  DenoiseParams p = reference_params();
+  p.passes = 2;
+  p.mcm_stop = 0.0;  // the sigma_scale_stopped branch is not under test here
+  p.sigma_scale = 0.5;
+  std::vector<DenoiseReport> rep;
+  std::vector<PointCloud> out;
+  for (double last : {0.0, 0.5, 0.25}) {
+    p.sigma_scale_last = last;
+    PointCloud c = make_cloud(x, y, z);
+    rep.push_back(denoise(c, p));
+    out.push_back(std::move(c));
+  }
+  ASSERT_GT(rep[0].sigma, 0.0) << "seed " << seed;
+  // 0 means sigma_scale: the same run, bit for bit.
+  EXPECT_EQ(rep[1].sigma, rep[0].sigma) << "seed " << seed;
+  EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
+  // Half the factor, half the last pass's sigma (float32 rounding of the stored sigma).
+  EXPECT_NEAR(rep[2].sigma / rep[0].sigma, 0.5, 1e-6) << "seed " << seed;
+  EXPECT_NE(out[2].x, out[0].x) << "seed " << seed;
+  // One pass: that pass is the last one.
+  p.passes = 1;
+  p.sigma_scale_last = 0.0;
+  PointCloud a = make_cloud(x, y, z);
+  const double s1 = denoise(a, p).sigma;
+  p.sigma_scale_last = 0.25;
+  PointCloud b = make_cloud(x, y, z);
+  EXPECT_NEAR(denoise(b, p).sigma / s1, 0.5, 1e-6) << "seed " << seed;
 }
 
 TEST(PipelineInvariants, CellScaleSetsTheOctreeEdgeNotTheBalls) {

@@ -137,6 +137,8 @@ void validate(const DenoiseParams& p) {
   if (p.grid < 2 || p.grid > kMaxGrid) bad("grid must be in [2, " + std::to_string(kMaxGrid) + "]");
   if (!(p.sigma >= 0.0) || !std::isfinite(p.sigma)) bad("sigma must be >= 0 (0 = automatic)");
   if (!(p.sigma_scale > 0.0) || !std::isfinite(p.sigma_scale)) bad("sigma-scale must be > 0");
+  if (!(p.sigma_scale_last >= 0.0) || !std::isfinite(p.sigma_scale_last))
+    bad("sigma-scale-last must be >= 0 (0 = sigma-scale)");
   if (!(p.self_weight >= 0.0) || !std::isfinite(p.self_weight))
     bad("self-weight must be >= 0 (0 = weight 1, as the paper)");
   if (p.search < 0 || p.search > 8) bad("search must be in [0, 8]");
@@ -358,7 +360,7 @@ struct BaseChoice {
 // octree, V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
 // Returns the MCM steps kept (0 for a bilateral base).
 int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams& sp,
-                 const DenoiseParams& p, double f0, double f1, BaseChoice& choice) {
+                 const DenoiseParams& p, double f0, double f1, BaseChoice& choice, bool last) {
   const double span = f1 - f0;
   int steps = 0;
   bool mcm_stopped = false;
@@ -416,7 +418,10 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       if (!(b.flags[k] & SF_FLAG_ISOLATED))
         h.push_back(std::fabs(b.vx[k] * b.nx[k] + b.vy[k] * b.ny[k] + b.vz[k] * b.nz[k]));
     // MCM stopped early: V holds the shape's shrinkage besides the noise (bench/quality).
-    const double s = (mcm_stopped ? p.sigma_scale_stopped : p.sigma_scale) * 1.4826 * median(h);
+    const double scale = mcm_stopped                        ? p.sigma_scale_stopped
+                         : last && p.sigma_scale_last > 0.0 ? p.sigma_scale_last
+                                                            : p.sigma_scale;
+    const double s = scale * 1.4826 * median(h);
     // A noise-free cloud gives 0: keep the weights defined (identical descriptors weigh 1).
     sp.sigma = static_cast<float>(std::max(s, 1e-6 * static_cast<double>(sp.radius)));
   });
@@ -575,8 +580,8 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     const double f1 = 0.05 + 0.95 * (pass + 1) / params.passes;
     load_positions(b, x, y, z, inx, iny, inz);
     for (auto* v : {&x, &y, &z}) std::vector<float>().swap(*v);
-    const int steps =
-        run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0), choice);
+    const int steps = run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0),
+                                   choice, pass + 1 == params.passes);
     s.report.passes = pass + 1;
     s.report.mcm_steps.push_back(steps);
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
@@ -714,7 +719,8 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   Buffers b;
   load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
   BaseChoice choice;
-  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95, choice);
+  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95, choice,
+               params.passes == 1);  // the first pass, the last one only when passes = 1
   // Same distance and weight as the similarity stage: d2 = |P(p) - P(q)|^2 / G^2.
   const std::size_t gg = static_cast<std::size_t>(b.grid) * static_cast<std::size_t>(b.grid);
   std::size_t kp = b.n;

@@ -79,6 +79,8 @@ struct DenoiseParams {
   double sigma_scale = 0.5;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
                              ///< (bench/quality: within 2.1% of the swept minimum on cube,
                              ///< cylinder, sphere and plate at 0.5% noise; smaller keeps edges)
+  double sigma_scale_last = 0.0;     ///< sigma_scale of the last pass (the only one when passes
+                                     ///< = 1); 0 = sigma_scale (bench/quality: edges-last)
   double sigma_scale_stopped = 0.2;  ///< sigma_scale of a pass whose MCM stopped early (V then
                                      ///< also holds shrinkage; bench/quality, MCM base: PU-Net
                                      ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
