@@ -343,14 +343,15 @@ TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   // Half the factor, half the last pass's sigma (float32 rounding of the stored sigma).
   EXPECT_NEAR(rep[2].sigma / rep[0].sigma, 0.5, 1e-6) << "seed " << seed;
   EXPECT_NE(out[2].x, out[0].x) << "seed " << seed;
-  // One pass: that pass is the last one.
+  // One pass: sigma_scale alone (the only pass sees the noisy input).
   p.passes = 1;
   p.sigma_scale_last = 0.0;
   PointCloud a = make_cloud(x, y, z);
   const double s1 = denoise(a, p).sigma;
   p.sigma_scale_last = 0.25;
   PointCloud b = make_cloud(x, y, z);
-  EXPECT_NEAR(denoise(b, p).sigma / s1, 0.5, 1e-6) << "seed " << seed;
+  EXPECT_EQ(denoise(b, p).sigma, s1) << "seed " << seed;
+  EXPECT_EQ(b.x, a.x) << "seed " << seed;
 }
 
 TEST(PipelineInvariants, CellScaleSetsTheOctreeEdgeNotTheBalls) {

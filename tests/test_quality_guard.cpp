@@ -2,9 +2,9 @@
 // cube.
 //
 // The margins come from bench/quality/RESULTS.md ("CI guard"): on a 30k-point cube with noise
-// 0.5% of the bbox diagonal (k = 30), default denoise (self weight 1, interpolation width 0.4)
-// measured 0.718 (surface) and 0.648 (edge) of our bilateral at its best setting there; this
-// test's own sampling of the same cube measures 0.707 and 0.649. The bounds leave about 1.5%
+// 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.35, last pass 1)
+// measured 0.658 (surface) and 0.556 (edge) of our bilateral at its best setting there; this
+// test's own sampling of the same cube measures 0.636 and 0.540. The bounds leave about 1.5%
 // (of the bench's ratio) and 5% of slack.
 #include <gtest/gtest.h>
 
@@ -29,8 +29,8 @@ constexpr double kEdgeBand = 0.02;    // edge points: within 2% of the side from
 constexpr int kBilateralIterations = 2;
 constexpr double kBilateralSigmaNScale = 2.0;
 // Measured ratios (denoise / bilateral) plus slack; see RESULTS.md.
-constexpr double kMaxSurfaceRatio = 0.73;
-constexpr double kMaxEdgeRatio = 0.68;
+constexpr double kMaxSurfaceRatio = 0.67;
+constexpr double kMaxEdgeRatio = 0.59;
 
 // Uniform in [0, 1) from the 32-bit Mersenne twister, whose output sequence the standard fixes
 // (std::uniform_real_distribution and std::normal_distribution are not portable).

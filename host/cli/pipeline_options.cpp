@@ -147,8 +147,10 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
   sub->add_option("--sigma-scale", o.params.sigma_scale,
                   "Factor of the automatic similarity width (unitless)")
       ->capture_default_str();
-  sub->add_option("--sigma-scale-last", o.params.sigma_scale_last,
-                  "Factor of the automatic similarity width in the last pass (0 = --sigma-scale)")
+  sub->add_option(
+         "--sigma-scale-last", o.params.sigma_scale_last,
+         "Factor of the automatic similarity width in the last pass when --passes > 1 (0 = "
+         "--sigma-scale)")
       ->capture_default_str();
   sub->add_option("--self-weight", o.params.self_weight,
                   "Similarity weight of a point itself: this x the largest weight of its other "

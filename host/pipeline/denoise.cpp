@@ -358,7 +358,7 @@ struct BaseChoice {
 
 // The filter up to the descriptors (and sigma) for one pass: smooth base, the smooth cloud's
 // octree, V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
-// Returns the MCM steps kept (0 for a bilateral base).
+// Returns the MCM steps kept (0 for a bilateral base). `last`: the last of several passes.
 int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams& sp,
                  const DenoiseParams& p, double f0, double f1, BaseChoice& choice, bool last) {
   const double span = f1 - f0;
@@ -581,7 +581,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     load_positions(b, x, y, z, inx, iny, inz);
     for (auto* v : {&x, &y, &z}) std::vector<float>().swap(*v);
     const int steps = run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0),
-                                   choice, pass + 1 == params.passes);
+                                   choice, pass > 0 && pass + 1 == params.passes);
     s.report.passes = pass + 1;
     s.report.mcm_steps.push_back(steps);
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
@@ -719,8 +719,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   Buffers b;
   load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
   BaseChoice choice;
-  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95, choice,
-               params.passes == 1);  // the first pass, the last one only when passes = 1
+  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95, choice, false);  // first pass
   // Same distance and weight as the similarity stage: d2 = |P(p) - P(q)|^2 / G^2.
   const std::size_t gg = static_cast<std::size_t>(b.grid) * static_cast<std::size_t>(b.grid);
   std::size_t kp = b.n;

@@ -75,12 +75,14 @@ struct DenoiseParams {
   double base_sigma_n_scale = 2.0;  ///< bilateral base: sigma_n = scale x 1.4826 median
                                     ///< displacement of one MCM step (as BilateralParams)
   int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
-  double sigma = 0.0;        ///< similarity width, length units; 0 = sigma_scale * noise estimate
-  double sigma_scale = 0.5;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
-                             ///< (bench/quality: within 2.1% of the swept minimum on cube,
-                             ///< cylinder, sphere and plate at 0.5% noise; smaller keeps edges)
-  double sigma_scale_last = 0.0;     ///< sigma_scale of the last pass (the only one when passes
-                                     ///< = 1); 0 = sigma_scale (bench/quality: edges-last)
+  double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
+  double sigma_scale = 0.35;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
+                              ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
+                              ///< 100k cube and cylinder; with passes = 1, 0.5 is better)
+  double sigma_scale_last = 1.0;     ///< sigma_scale of the last pass when passes > 1 (it sees
+                                     ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
+                                     ///< edges-last: 100k cube 1.956 / 3.729 against 2.029 / 4.040
+                                     ///< with 0.5 in both passes; PU-Net 56 of 60 as before)
   double sigma_scale_stopped = 0.2;  ///< sigma_scale of a pass whose MCM stopped early (V then
                                      ///< also holds shrinkage; bench/quality, MCM base: PU-Net
                                      ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
