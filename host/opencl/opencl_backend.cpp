@@ -156,13 +156,11 @@ class OpenCLBackend final : public StageBackend {
       if (!weighted && !(inv_shell > 0.0f)) {
         // The default step: tiles of up to 16 points of one cell, one per work-item, their
         // ball sums on vector lanes over the shared candidates (same bits as mcm_moments).
-        const std::vector<cl_uint> tl = cell_tiles(tree, bt, kMcmTile);
-        const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
-        auto tiles = ctx_->upload(tl);
+        const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
         Kernel k = kernel("mcm.cl", "", "mcm_moments_tiles");
-        Args(k) << bt.count << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base)
+        Args(k) << bt.count << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base)
                 << bt.base << x << y << z << tb << p.radius << mom << iso << fl;
-        launch(k, ntiles);
+        launch(k, tiles.count);
       } else {
         Kernel k = kernel("mcm.cl", "", "mcm_moments");
         Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << weighted << w
@@ -206,13 +204,12 @@ class OpenCLBackend final : public StageBackend {
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
       auto ok = ctx_->buffer<cl_uchar>(stride, CL_MEM_READ_WRITE);
       // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
-      const std::vector<cl_uint> tl = cell_tiles(tree, bt, kMcmTile);
-      const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
-      auto tiles = ctx_->upload(tl);
+      const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
       Kernel k = kernel("normals.cl", "", "normals_moments_tiles");
-      Args(k) << bt.count << stride << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base)
-              << bt.base << x << y << z << tb << p.radius << mom << ok << fl;
-      launch(k, ntiles);
+      Args(k) << bt.count << stride << tiles.count << tiles.buf
+              << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y << z << tb
+              << p.radius << mom << ok << fl;
+      launch(k, tiles.count);
       Kernel kf = kernel("normals.cl", "", "normals_finish");
       Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << x << y << z
                << mode << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny
@@ -243,13 +240,12 @@ class OpenCLBackend final : public StageBackend {
       auto fout = out<std::uint8_t>(bt);
       const cl_uint stride = (bt.count + 15u) / 16u * 16u;
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
-      const std::vector<cl_uint> tl = cell_tiles(tree, bt, kMcmTile);
-      const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
-      auto tiles = ctx_->upload(tl);
+      const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
       Kernel k = kernel("frames.cl", "", "frames_moments_tiles");
-      Args(k) << bt.count << stride << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base)
-              << bt.base << x << y << z << tb << p.radius << nx << ny << nz << fin << mom;
-      launch(k, ntiles);
+      Args(k) << bt.count << stride << tiles.count << tiles.buf
+              << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y << z << tb
+              << p.radius << nx << ny << nz << fin << mom;
+      launch(k, tiles.count);
       Kernel kf = kernel("frames.cl", "", "frames_finish");
       Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << p.frame_gap
                << nx << ny << nz << fin << mom << tx << ty << tz << fout;
@@ -343,14 +339,12 @@ class OpenCLBackend final : public StageBackend {
            ws = out_to(b.wsum, bt);
       auto nc = out_to(b.ncand, bt);
       // One work-item per tile of up to kSimilarityTile points (shared candidates).
-      const std::vector<cl_uint> tl = similarity_tiles(tree, bt, kSimilarityTile);
-      const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
-      auto tiles = ctx_->upload(tl);
+      const Tiles tiles = upload_tiles(similarity_tiles(tree, bt, kSimilarityTile));
       Kernel k = kernel("similarity.cl", opts, "similarity");
-      Args(k) << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base) << bt.base << sx << sy
-              << sz << tb << search << inv_s2 << desc << hx << hy << hz << fl << px << py << pz
-              << nx << ny << nz << tx << ty << tz << ox << oy << oz << ws << nc;
-      launch(k, ntiles);
+      Args(k) << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base) << bt.base
+              << sx << sy << sz << tb << search << inv_s2 << desc << hx << hy << hz << fl << px
+              << py << pz << nx << ny << nz << tx << ty << tz << ox << oy << oz << ws << nc;
+      launch(k, tiles.count);
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);
       fetch(oz, b.oz.data() + bt.first, bt.count);
@@ -373,13 +367,11 @@ class OpenCLBackend final : public StageBackend {
       auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
-      const std::vector<cl_uint> tl = cell_tiles(tree, bt, kMcmTile);
-      const cl_uint ntiles = static_cast<cl_uint>(tl.size() / 3);
-      auto tiles = ctx_->upload(tl);
+      const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
       Kernel k = kernel("bilateral.cl", "", "bilateral_step_tiles");
-      Args(k) << ntiles << tiles << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y
-              << z << tb << p.radius << inv2d << inv2n << ox << oy << oz << fl;
-      launch(k, ntiles);
+      Args(k) << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base) << bt.base
+              << x << y << z << tb << p.radius << inv2d << inv2n << ox << oy << oz << fl;
+      launch(k, tiles.count);
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);
       fetch(oz, b.oz.data() + bt.first, bt.count);
@@ -417,6 +409,14 @@ class OpenCLBackend final : public StageBackend {
         tiles.push_back(static_cast<cl_uint>(c));
       }
     return tiles;
+  }
+  // A tile list on the device and its tile count (three entries per tile).
+  struct Tiles {
+    Buffer<cl_uint> buf;
+    cl_uint count;
+  };
+  Tiles upload_tiles(const std::vector<cl_uint>& tl) const {
+    return {ctx_->upload(tl), static_cast<cl_uint>(tl.size() / 3)};
   }
   // Points per tile of the ball sums of MCM, normals and frames (SF_TILE of
   // kernels/common/sf_block.h: the lanes of a float16).
