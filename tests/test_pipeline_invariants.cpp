@@ -315,6 +315,11 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
     p.sigma_scale_last = last;
     EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_last " << last;
   }
+  for (double scale : {-0.1, std::nan("")}) {
+    p = reference_params();
+    p.sigma_scale_bilateral = scale;
+    EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_bilateral " << scale;
+  }
   EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
 }
 
@@ -352,6 +357,37 @@ TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   PointCloud b = make_cloud(x, y, z);
   EXPECT_EQ(denoise(b, p).sigma, s1) << "seed " << seed;
   EXPECT_EQ(b.x, a.x) << "seed " << seed;
+}
+
+TEST(PipelineInvariants, SigmaScaleBilateralSetsOnlyTheBilateralBasePassSigma) {
+  // One pass, so the last-pass factor does not apply. On the bilateral base the automatic sigma
+  // scales with sigma_scale_bilateral (0 = sigma_scale); on the MCM base it does not move.
+  const std::uint64_t seed = 813;
+  std::vector<double> x, y, z;
+  noisy_cube(3000, 0.01, seed, x, y, z);
+  DenoiseParams p = reference_params();
+  p.sigma_scale = 0.5;
+  for (SmoothBase base : {SmoothBase::Bilateral, SmoothBase::Mcm}) {
+    p.base = base;
+    std::vector<double> sigma;
+    std::vector<PointCloud> out;
+    for (double scale : {0.0, 0.25}) {
+      p.sigma_scale_bilateral = scale;
+      PointCloud c = make_cloud(x, y, z);
+      sigma.push_back(denoise(c, p).sigma);
+      out.push_back(std::move(c));
+    }
+    const bool bilateral = base == SmoothBase::Bilateral;
+    ASSERT_GT(sigma[0], 0.0) << "seed " << seed << " bilateral " << bilateral;
+    if (bilateral) {
+      // Half the factor, half the sigma (float32 rounding of the stored sigma).
+      EXPECT_NEAR(sigma[1] / sigma[0], 0.5, 1e-6) << "seed " << seed;
+      EXPECT_NE(out[1].x, out[0].x) << "seed " << seed;
+    } else {
+      EXPECT_EQ(sigma[1], sigma[0]) << "seed " << seed;
+      EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
+    }
+  }
 }
 
 TEST(PipelineInvariants, CellScaleSetsTheOctreeEdgeNotTheBalls) {

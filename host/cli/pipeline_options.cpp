@@ -152,6 +152,10 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
          "Factor of the automatic similarity width in the last pass when --passes > 1 (0 = "
          "--sigma-scale)")
       ->capture_default_str();
+  sub->add_option("--sigma-scale-bilateral", o.params.sigma_scale_bilateral,
+                  "Factor of the automatic similarity width in a pass on the bilateral base, "
+                  "unless it is the last of several (0 = --sigma-scale)")
+      ->capture_default_str();
   sub->add_option("--self-weight", o.params.self_weight,
                   "Similarity weight of a point itself: this x the largest weight of its other "
                   "candidates (non-local means); 0 = 1 (exp(0), as the paper)")

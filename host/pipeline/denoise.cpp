@@ -139,6 +139,8 @@ void validate(const DenoiseParams& p) {
   if (!(p.sigma_scale > 0.0) || !std::isfinite(p.sigma_scale)) bad("sigma-scale must be > 0");
   if (!(p.sigma_scale_last >= 0.0) || !std::isfinite(p.sigma_scale_last))
     bad("sigma-scale-last must be >= 0 (0 = sigma-scale)");
+  if (!(p.sigma_scale_bilateral >= 0.0) || !std::isfinite(p.sigma_scale_bilateral))
+    bad("sigma-scale-bilateral must be >= 0 (0 = sigma-scale)");
   if (!(p.self_weight >= 0.0) || !std::isfinite(p.self_weight))
     bad("self-weight must be >= 0 (0 = weight 1, as the paper)");
   if (p.search < 0 || p.search > 8) bad("search must be in [0, 8]");
@@ -364,8 +366,10 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   const double span = f1 - f0;
   int steps = 0;
   bool mcm_stopped = false;
+  bool bilateral_base = false;
   if (p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral)) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span);
+    bilateral_base = true;
   } else {
     steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
                     p.mcm_stop, &choice.first_step);
@@ -380,6 +384,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span);
       steps = 0;
       mcm_stopped = false;
+      bilateral_base = true;
     }
   }
   choice.decided = true;
@@ -418,9 +423,13 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       if (!(b.flags[k] & SF_FLAG_ISOLATED))
         h.push_back(std::fabs(b.vx[k] * b.nx[k] + b.vy[k] * b.ny[k] + b.vz[k] * b.nz[k]));
     // MCM stopped early: V holds the shape's shrinkage besides the noise (bench/quality).
+    // A pass on the bilateral base has its own factor: the sharper first pass that keeps the
+    // MCM base's edges loses PU-Net cells on the bilateral base (bench/quality, sigma-base).
     const double scale = mcm_stopped                        ? p.sigma_scale_stopped
                          : last && p.sigma_scale_last > 0.0 ? p.sigma_scale_last
-                                                            : p.sigma_scale;
+                         : bilateral_base && p.sigma_scale_bilateral > 0.0
+                             ? p.sigma_scale_bilateral
+                             : p.sigma_scale;
     const double s = scale * 1.4826 * median(h);
     // A noise-free cloud gives 0: keep the weights defined (identical descriptors weigh 1).
     sp.sigma = static_cast<float>(std::max(s, 1e-6 * static_cast<double>(sp.radius)));

@@ -83,6 +83,10 @@ struct DenoiseParams {
                                      ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
                                      ///< edges-last: 100k cube 1.956 / 3.729 against 2.029 / 4.040
                                      ///< with 0.5 in both passes; PU-Net 56 of 60 as before)
+  double sigma_scale_bilateral = 0.35;  ///< sigma_scale of a pass on the bilateral base, unless
+                                        ///< it is the last of several; 0 = sigma_scale
+                                        ///< (bench/quality, sigma-base: PU-Net 5k, nearly all
+                                        ///< on that base, loses 3 cells at 0.3)
   double sigma_scale_stopped = 0.2;  ///< sigma_scale of a pass whose MCM stopped early (V then
                                      ///< also holds shrinkage; bench/quality, MCM base: PU-Net
                                      ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
