@@ -2,10 +2,10 @@
 // cube.
 //
 // The margins come from bench/quality/RESULTS.md ("CI guard"): on a 30k-point cube with noise
-// 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.35, last pass 1)
-// measured 0.658 (surface) and 0.556 (edge) of our bilateral at its best setting there; this
-// test's own sampling of the same cube measures 0.636 and 0.540. The bounds leave about 1.5%
-// (of the bench's ratio) and 5% of slack.
+// 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.325, last pass 1)
+// measured 0.661 (surface) and 0.553 (edge) of our bilateral at its best setting there; this
+// test's own sampling of the same cube measures 0.638 and 0.530. The bounds leave about 1.5%
+// and 5% (of the bench's ratio) of slack.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -30,7 +30,7 @@ constexpr int kBilateralIterations = 2;
 constexpr double kBilateralSigmaNScale = 2.0;
 // Measured ratios (denoise / bilateral) plus slack; see RESULTS.md.
 constexpr double kMaxSurfaceRatio = 0.67;
-constexpr double kMaxEdgeRatio = 0.59;
+constexpr double kMaxEdgeRatio = 0.58;
 
 // Uniform in [0, 1) from the 32-bit Mersenne twister, whose output sequence the standard fixes
 // (std::uniform_real_distribution and std::normal_distribution are not portable).

@@ -76,9 +76,11 @@ struct DenoiseParams {
                                     ///< displacement of one MCM step (as BilateralParams)
   int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
-  double sigma_scale = 0.35;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
-                              ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
-                              ///< 100k cube and cylinder; with passes = 1, 0.5 is better)
+  double sigma_scale = 0.325;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
+                               ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
+                               ///< 100k cube and cylinder against 0.5; 0.325 against 0.35:
+                               ///< cube edges 3.705 against 3.729, below CGAL's bilateral;
+                               ///< with passes = 1, 0.5 is better)
   double sigma_scale_last = 1.0;     ///< sigma_scale of the last pass when passes > 1 (it sees
                                      ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
                                      ///< edges-last: 100k cube 1.956 / 3.729 against 2.029 / 4.040
