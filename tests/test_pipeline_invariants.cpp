@@ -323,6 +323,19 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
   EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
 }
 
+// One denoise run of the same cloud per value of one parameter: the reports and the outputs.
+void denoise_each(const std::vector<double>& x, const std::vector<double>& y,
+                  const std::vector<double>& z, DenoiseParams p,
+                  std::initializer_list<double> values, double DenoiseParams::*field,
+                  std::vector<DenoiseReport>& rep, std::vector<PointCloud>& out) {
+  for (double v : values) {
+    p.*field = v;
+    PointCloud c = make_cloud(x, y, z);
+    rep.push_back(denoise(c, p));
+    out.push_back(std::move(c));
+  }
+}
+
 TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   // Two passes: the first pass is the same whatever sigma_scale_last is, so the last pass sees
   // the same cloud and its automatic sigma scales with sigma_scale_last / sigma_scale.
@@ -335,12 +348,7 @@ TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   p.sigma_scale = 0.5;
   std::vector<DenoiseReport> rep;
   std::vector<PointCloud> out;
-  for (double last : {0.0, 0.5, 0.25}) {
-    p.sigma_scale_last = last;
-    PointCloud c = make_cloud(x, y, z);
-    rep.push_back(denoise(c, p));
-    out.push_back(std::move(c));
-  }
+  denoise_each(x, y, z, p, {0.0, 0.5, 0.25}, &DenoiseParams::sigma_scale_last, rep, out);
   ASSERT_GT(rep[0].sigma, 0.0) << "seed " << seed;
   // 0 means sigma_scale: the same run, bit for bit.
   EXPECT_EQ(rep[1].sigma, rep[0].sigma) << "seed " << seed;
@@ -369,22 +377,17 @@ TEST(PipelineInvariants, SigmaScaleBilateralSetsOnlyTheBilateralBasePassSigma) {
   p.sigma_scale = 0.5;
   for (SmoothBase base : {SmoothBase::Bilateral, SmoothBase::Mcm}) {
     p.base = base;
-    std::vector<double> sigma;
+    std::vector<DenoiseReport> rep;
     std::vector<PointCloud> out;
-    for (double scale : {0.0, 0.25}) {
-      p.sigma_scale_bilateral = scale;
-      PointCloud c = make_cloud(x, y, z);
-      sigma.push_back(denoise(c, p).sigma);
-      out.push_back(std::move(c));
-    }
+    denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_bilateral, rep, out);
     const bool bilateral = base == SmoothBase::Bilateral;
-    ASSERT_GT(sigma[0], 0.0) << "seed " << seed << " bilateral " << bilateral;
+    ASSERT_GT(rep[0].sigma, 0.0) << "seed " << seed << " bilateral " << bilateral;
     if (bilateral) {
       // Half the factor, half the sigma (float32 rounding of the stored sigma).
-      EXPECT_NEAR(sigma[1] / sigma[0], 0.5, 1e-6) << "seed " << seed;
+      EXPECT_NEAR(rep[1].sigma / rep[0].sigma, 0.5, 1e-6) << "seed " << seed;
       EXPECT_NE(out[1].x, out[0].x) << "seed " << seed;
     } else {
-      EXPECT_EQ(sigma[1], sigma[0]) << "seed " << seed;
+      EXPECT_EQ(rep[1].sigma, rep[0].sigma) << "seed " << seed;
       EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
     }
   }
