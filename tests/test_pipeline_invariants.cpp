@@ -320,6 +320,11 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
     p.sigma_scale_bilateral = scale;
     EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_bilateral " << scale;
   }
+  for (double sn : {-1e-3, std::nan("")}) {
+    p = reference_params();
+    p.base_sigma_n = sn;
+    EXPECT_THROW(denoise(c, p), UsageError) << "base_sigma_n " << sn;
+  }
   EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
 }
 
@@ -391,6 +396,27 @@ TEST(PipelineInvariants, SigmaScaleBilateralSetsOnlyTheBilateralBasePassSigma) {
       EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
     }
   }
+}
+
+TEST(PipelineInvariants, GivenBaseSigmaNReplacesTheEstimate) {
+  // A given bilateral-base width is used as it is: the estimate's factor no longer matters, and
+  // a different width gives a different base.
+  const std::uint64_t seed = 814;
+  std::vector<double> x, y, z;
+  noisy_cube(3000, 0.01, seed, x, y, z);
+  DenoiseParams p = reference_params();
+  p.base = SmoothBase::Bilateral;
+  p.base_sigma_n = 0.02;
+  std::vector<DenoiseReport> rep;
+  std::vector<PointCloud> out;
+  denoise_each(x, y, z, p, {1.0, 3.0}, &DenoiseParams::base_sigma_n_scale, rep, out);
+  EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
+  EXPECT_EQ(out[1].z, out[0].z) << "seed " << seed;
+  denoise_each(x, y, z, p, {0.01}, &DenoiseParams::base_sigma_n, rep, out);
+  EXPECT_NE(out[2].x, out[0].x) << "seed " << seed;
+  // 0 = the estimate, which is not 0.02 here.
+  denoise_each(x, y, z, p, {0.0}, &DenoiseParams::base_sigma_n, rep, out);
+  EXPECT_NE(out[3].x, out[0].x) << "seed " << seed;
 }
 
 TEST(PipelineInvariants, CellScaleSetsTheOctreeEdgeNotTheBalls) {

@@ -139,6 +139,10 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
   sub->add_option("--base-sigma-n-scale", o.params.base_sigma_n_scale,
                   "Bilateral base: sigma-n = scale x 1.4826 median displacement of one MCM step")
       ->capture_default_str();
+  sub->add_option("--base-sigma-n", o.params.base_sigma_n,
+                  "Bilateral base: sigma-n, length units, e.g. 2.5 x a scanner's known noise "
+                  "(standard deviation); 0 = --base-sigma-n-scale x the estimate")
+      ->capture_default_str();
   sub->add_option("--grid", o.params.grid, "Descriptor size G (G x G nodes over [-r, r]^2), 2..8")
       ->capture_default_str();
   sub->add_option("--sigma", o.params.sigma,

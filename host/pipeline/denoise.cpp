@@ -158,6 +158,8 @@ void validate(const DenoiseParams& p) {
     bad("base-iterations must be in [1, 1000]");
   if (!(p.base_sigma_n_scale > 0.0) || !std::isfinite(p.base_sigma_n_scale))
     bad("base-sigma-n-scale must be > 0");
+  if (!(p.base_sigma_n >= 0.0) || !std::isfinite(p.base_sigma_n))
+    bad("base-sigma-n must be >= 0 (0 = automatic)");
   for (double c : p.viewpoint)
     if (!std::isfinite(c)) bad("viewpoint must be finite");
 }
@@ -333,7 +335,9 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
     run.tick("mcm", f0 + (f1 - f0) * it / p.base_iterations);
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
-    if (it == 0)
+    if (it == 0 && p.base_sigma_n > 0.0)  // given: no estimate (a scanner's known noise)
+      sp.sigma_n = static_cast<float>(p.base_sigma_n);
+    else if (it == 0)
       run.timed("mcm", &be, [&] {
         const double est = p.base_sigma_n_scale * mcm_displacement_scale(be, tree, sp, b);
         sp.sigma_n = static_cast<float>(std::max(est, 1e-6 * static_cast<double>(sp.radius)));

@@ -74,6 +74,9 @@ struct DenoiseParams {
                             ///< passes beat 2 steps)
   double base_sigma_n_scale = 2.0;  ///< bilateral base: sigma_n = scale x 1.4826 median
                                     ///< displacement of one MCM step (as BilateralParams)
+  double base_sigma_n = 0.0;  ///< bilateral base: sigma_n, length units, when the noise is known
+                              ///< (0 = base_sigma_n_scale x the estimate above; bench/quality:
+                              ///< 2-2.5 x the noise's standard deviation is best on PU-Net 5k)
   int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
   double sigma_scale = 0.325;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
