@@ -324,9 +324,11 @@ double mcm_displacement_scale(StageBackend& be, const Octree& tree, const StageP
 }
 
 // Bilateral smooth base: `iterations` bilateral steps from b.s*, the octree rebuilt before each;
-// sigma_n from one MCM step on the pass's input. Leaves the result in b.s*.
+// sigma_n from one MCM step on the pass's input. A given base_sigma_n is the first pass's;
+// a later pass scales it as its estimate fell from the first pass's (*first_estimate, set by
+// the first pass), as the automatic width does. Leaves the result in b.s*.
 void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams sp,
-                        const DenoiseParams& p, double f0, double f1) {
+                        const DenoiseParams& p, double f0, double f1, double* first_estimate) {
   sp.sigma_d = 0.5f * sp.radius;
   b.ox.assign(b.n, 0.f);
   b.oy.assign(b.n, 0.f);
@@ -335,12 +337,16 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
     run.tick("mcm", f0 + (f1 - f0) * it / p.base_iterations);
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
-    if (it == 0 && p.base_sigma_n > 0.0)  // given: no estimate (a scanner's known noise)
-      sp.sigma_n = static_cast<float>(p.base_sigma_n);
-    else if (it == 0)
+    if (it == 0)
       run.timed("mcm", &be, [&] {
-        const double est = p.base_sigma_n_scale * mcm_displacement_scale(be, tree, sp, b);
-        sp.sigma_n = static_cast<float>(std::max(est, 1e-6 * static_cast<double>(sp.radius)));
+        const double est = mcm_displacement_scale(be, tree, sp, b);
+        if (!(*first_estimate > 0.0)) *first_estimate = est;
+        // Given (a scanner's known noise): the first pass's width, scaled down as the passes
+        // remove noise.
+        const double w = !(p.base_sigma_n > 0.0) ? p.base_sigma_n_scale * est
+                         : *first_estimate > 0.0 ? p.base_sigma_n * est / *first_estimate
+                                                 : p.base_sigma_n;  // noise-free input
+        sp.sigma_n = static_cast<float>(std::max(w, 1e-6 * static_cast<double>(sp.radius)));
       });
     run.timed("mcm", &be, [&] {
       be.bilateral_step(tree, sp, b);
@@ -357,8 +363,9 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
 
 // Which base the passes use, decided in the first pass (SmoothBase::Auto).
 struct BaseChoice {
-  double first_step = 0.0;  // median displacement of the first pass's first MCM step
-  bool bilateral = false;   // Auto: the first pass's MCM stopped early
+  double first_step = 0.0;      // median displacement of the first pass's first MCM step
+  double first_estimate = 0.0;  // the first bilateral-base pass's noise estimate
+  bool bilateral = false;       // Auto: the first pass's MCM stopped early
   bool decided = false;
 };
 
@@ -372,7 +379,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   bool mcm_stopped = false;
   bool bilateral_base = false;
   if (p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral)) {
-    run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span);
+    run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, &choice.first_estimate);
     bilateral_base = true;
   } else {
     steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
@@ -385,7 +392,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       b.sx = b.px;
       b.sy = b.py;
       b.sz = b.pz;
-      run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span);
+      run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, &choice.first_estimate);
       steps = 0;
       mcm_stopped = false;
       bilateral_base = true;
@@ -429,11 +436,10 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     // MCM stopped early: V holds the shape's shrinkage besides the noise (bench/quality).
     // A pass on the bilateral base has its own factor: the sharper first pass that keeps the
     // MCM base's edges loses PU-Net cells on the bilateral base (bench/quality, sigma-base).
-    const double scale = mcm_stopped                        ? p.sigma_scale_stopped
-                         : last && p.sigma_scale_last > 0.0 ? p.sigma_scale_last
-                         : bilateral_base && p.sigma_scale_bilateral > 0.0
-                             ? p.sigma_scale_bilateral
-                             : p.sigma_scale;
+    const double scale = mcm_stopped                                       ? p.sigma_scale_stopped
+                         : last && p.sigma_scale_last > 0.0                ? p.sigma_scale_last
+                         : bilateral_base && p.sigma_scale_bilateral > 0.0 ? p.sigma_scale_bilateral
+                                                                           : p.sigma_scale;
     const double s = scale * 1.4826 * median(h);
     // A noise-free cloud gives 0: keep the weights defined (identical descriptors weigh 1).
     sp.sigma = static_cast<float>(std::max(s, 1e-6 * static_cast<double>(sp.radius)));

@@ -74,9 +74,12 @@ struct DenoiseParams {
                             ///< passes beat 2 steps)
   double base_sigma_n_scale = 2.0;  ///< bilateral base: sigma_n = scale x 1.4826 median
                                     ///< displacement of one MCM step (as BilateralParams)
-  double base_sigma_n = 0.0;  ///< bilateral base: sigma_n, length units, when the noise is known
-                              ///< (0 = base_sigma_n_scale x the estimate above; bench/quality:
-                              ///< 2-2.5 x the noise's standard deviation is best on PU-Net 5k)
+  double base_sigma_n = 0.0;  ///< bilateral base: the first pass's sigma_n, length units, when
+                              ///< the noise is known (later passes scale it as their estimate
+                              ///< falls); 0 = base_sigma_n_scale x the estimate above
+                              ///< (bench/quality, punet-known: 2-2.5 x the noise's standard
+                              ///< deviation wins 57 of 60 PU-Net 5k cells, geometric-mean ratio
+                              ///< 0.823-0.826, against 56 and 0.859 with the estimate)
   int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
   double sigma_scale = 0.325;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
