@@ -134,6 +134,10 @@ def cmd_real(args):
                         opts["sigma"] = float(opts.pop("sigma_r")) * case.radius
                     if "sigma_n_r" in opts:
                         opts["sigma_n"] = float(opts.pop("sigma_n_r")) * case.radius
+                    # base_sigma_n_noise: the bilateral base's width from the known noise (its
+                    # standard deviation), as a user who knows the scanner's noise would pass it.
+                    if "base_sigma_n_noise" in opts:
+                        opts["base_sigma_n"] = float(opts.pop("base_sigma_n_noise")) * case.noise_std
                     if opts.get("radius") == "auto":
                         opts["radius"] = None
                     tag = "_".join(f"{k}{v}" for k, v in combo.items()) or "default"
