@@ -230,6 +230,14 @@ def run_simfilter(cli, case, mode, opts, tag, fmt="xyz", threads=2):
     return case.metrics(pts), dt, cmd
 
 
+def run_one_mcm_step(cli, inp, out, radius=None):
+    """`simfilter smooth --mcm-iterations 1` (the automatic radius unless one is given)."""
+    cmd = [cli, "smooth", inp, "-o", out, "--mcm-iterations", "1", "--backend", "auto"]
+    if radius:
+        cmd += ["--radius", repr(float(radius))]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 def run_cgal(peer, case, method, k=30, angle=None, iters=3, orient="gt"):
     out = os.path.join(case.workdir, f"{case.name}.cgal.{method}.{k}.{angle}.{iters}.xyz")
     cmd = [peer, method, case.paths["xyzn"], out, "--k", str(k)]

@@ -14,7 +14,6 @@ ratio of each estimate to the true noise's standard deviation:
 and, last, each estimate's spread over the cells (largest ratio over smallest). An estimate that
 the bilateral base could use without a per-cloud scale would have a spread near 1."""
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -45,9 +44,7 @@ def fit_residual(pts, k, quadric):
 
 def mcm_estimate(case, tmp):
     out = os.path.join(tmp, "step.xyz")
-    subprocess.run([CLI, "smooth", case.paths["xyz"], "-o", out, "--radius", repr(case.radius),
-                    "--mcm-iterations", "1", "--backend", "auto"], check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    H.run_one_mcm_step(CLI, case.paths["xyz"], out, case.radius)
     return 1.4826 * float(np.median(np.linalg.norm(H.read_xyz(out) - case.noisy, axis=1)))
 
 

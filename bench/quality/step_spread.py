@@ -23,13 +23,6 @@ import harness as H
 CLI = os.path.join(H.REPO, "build", "simfilter")
 
 
-def one_step(inp, out, radius=None):
-    cmd = [CLI, "smooth", inp, "-o", out, "--mcm-iterations", "1", "--backend", "auto"]
-    if radius:
-        cmd += ["--radius", repr(float(radius))]
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
 def spread(d):
     d = d[np.isfinite(d) & (d > 0)]
     return float(np.median(d)), float(np.percentile(d, 90) / np.median(d))
@@ -37,7 +30,7 @@ def spread(d):
 
 def case_row(name, case, tmp):
     out = os.path.join(tmp, "step.xyz")
-    one_step(case.paths["xyz"], out, case.radius)
+    H.run_one_mcm_step(CLI, case.paths["xyz"], out, case.radius)
     med, ratio = spread(np.linalg.norm(H.read_xyz(out) - case.noisy, axis=1))
     print(f"{name:24s} median/r {med / case.radius:.3f}  p90/p50 {ratio:.3f}", flush=True)
 
@@ -65,7 +58,7 @@ def main():
                 inp, out = os.path.join(tmp, "in.xyz"), os.path.join(tmp, "out.xyz")
                 subprocess.run([CLI, "convert", f, inp], check=True, stdout=subprocess.DEVNULL,
                                stderr=subprocess.DEVNULL)
-                one_step(inp, out)
+                H.run_one_mcm_step(CLI, inp, out)
                 a, b = (np.loadtxt(p, usecols=(0, 1, 2), comments=("#", "x")) for p in (inp, out))
                 med, ratio = spread(np.linalg.norm(a - b, axis=1))
                 print(f"{os.path.basename(f):24s} median {med:.4g}  p90/p50 {ratio:.3f}", flush=True)
