@@ -149,7 +149,9 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "Similarity width, length units (0 = --sigma-scale x 1.4826 median |<V, n>|)")
       ->capture_default_str();
   sub->add_option("--sigma-scale", o.params.sigma_scale,
-                  "Factor of the automatic similarity width (unitless)")
+                  "Factor of the automatic similarity width (unitless); --sigma-scale-last and "
+                  "--sigma-scale-bilateral override it for the last pass and for bilateral-base "
+                  "passes")
       ->capture_default_str();
   sub->add_option(
          "--sigma-scale-last", o.params.sigma_scale_last,
