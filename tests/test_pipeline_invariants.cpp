@@ -320,6 +320,11 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
     p.sigma_scale_bilateral = scale;
     EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_bilateral " << scale;
   }
+  for (double scale : {-0.1, std::nan("")}) {
+    p = reference_params();
+    p.sigma_scale_single = scale;
+    EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_single " << scale;
+  }
   for (double sn : {-1e-3, std::nan("")}) {
     p = reference_params();
     p.base_sigma_n = sn;
@@ -361,7 +366,7 @@ TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   // Half the factor, half the last pass's sigma (float32 rounding of the stored sigma).
   EXPECT_NEAR(rep[2].sigma / rep[0].sigma, 0.5, 1e-6) << "seed " << seed;
   EXPECT_NE(out[2].x, out[0].x) << "seed " << seed;
-  // One pass: sigma_scale alone (the only pass sees the noisy input).
+  // One pass: the last-pass factor does not apply (the only pass sees the noisy input).
   p.passes = 1;
   p.sigma_scale_last = 0.0;
   PointCloud a = make_cloud(x, y, z);
@@ -373,13 +378,15 @@ TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
 }
 
 TEST(PipelineInvariants, SigmaScaleBilateralSetsOnlyTheBilateralBasePassSigma) {
-  // One pass, so the last-pass factor does not apply. On the bilateral base the automatic sigma
-  // scales with sigma_scale_bilateral (0 = sigma_scale); on the MCM base it does not move.
+  // One pass, so the last-pass factor does not apply (nor, at 0, the one-pass factor). On the
+  // bilateral base the automatic sigma scales with sigma_scale_bilateral (0 = sigma_scale); on
+  // the MCM base it does not move.
   const std::uint64_t seed = 813;
   std::vector<double> x, y, z;
   noisy_cube(3000, 0.01, seed, x, y, z);
   DenoiseParams p = reference_params();
   p.sigma_scale = 0.5;
+  p.sigma_scale_single = 0.0;
   for (SmoothBase base : {SmoothBase::Bilateral, SmoothBase::Mcm}) {
     p.base = base;
     std::vector<DenoiseReport> rep;
@@ -396,6 +403,27 @@ TEST(PipelineInvariants, SigmaScaleBilateralSetsOnlyTheBilateralBasePassSigma) {
       EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
     }
   }
+}
+
+TEST(PipelineInvariants, SigmaScaleSingleSetsOnlyAOnePassRunsSigma) {
+  // One pass: the automatic sigma scales with sigma_scale_single (0 = sigma_scale). Two
+  // passes: it does not apply at all, bit for bit.
+  const std::uint64_t seed = 815;
+  std::vector<double> x, y, z;
+  noisy_cube(3000, 0.01, seed, x, y, z);
+  DenoiseParams p = reference_params();
+  p.mcm_stop = 0.0;  // the sigma_scale_stopped branch is not under test here
+  p.sigma_scale = 0.5;
+  std::vector<DenoiseReport> rep;
+  std::vector<PointCloud> out;
+  denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single, rep, out);
+  ASSERT_GT(rep[0].sigma, 0.0) << "seed " << seed;
+  EXPECT_NEAR(rep[1].sigma / rep[0].sigma, 0.5, 1e-6) << "seed " << seed;
+  EXPECT_NE(out[1].x, out[0].x) << "seed " << seed;
+  p.passes = 2;
+  denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single, rep, out);
+  EXPECT_EQ(rep[3].sigma, rep[2].sigma) << "seed " << seed;
+  EXPECT_EQ(out[3].x, out[2].x) << "seed " << seed;
 }
 
 TEST(PipelineInvariants, GivenBaseSigmaNReplacesTheEstimate) {

@@ -28,8 +28,8 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
   add_common_options(sub, *o);
   add_descriptor_options(sub, *o);
   sub->add_option("--passes", o->params.passes,
-                  "Whole-filter passes (each on the previous output, sigma re-estimated); with "
-                  "1 pass, --sigma-scale 0.5 does better than the default (tuned for 2)")
+                  "Whole-filter passes (each on the previous output, sigma re-estimated; 1 pass "
+                  "uses --sigma-scale-single)")
       ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "

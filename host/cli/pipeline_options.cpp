@@ -149,14 +149,18 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "Similarity width, length units (0 = --sigma-scale x 1.4826 median |<V, n>|)")
       ->capture_default_str();
   sub->add_option("--sigma-scale", o.params.sigma_scale,
-                  "Factor of the automatic similarity width (unitless); --sigma-scale-last and "
-                  "--sigma-scale-bilateral override it for the last pass and for bilateral-base "
-                  "passes")
+                  "Factor of the automatic similarity width (unitless); --sigma-scale-last, "
+                  "--sigma-scale-bilateral and --sigma-scale-single override it for the last "
+                  "pass, for bilateral-base passes and for one-pass runs")
       ->capture_default_str();
   sub->add_option(
          "--sigma-scale-last", o.params.sigma_scale_last,
          "Factor of the automatic similarity width in the last pass when --passes > 1 (0 = "
          "--sigma-scale)")
+      ->capture_default_str();
+  sub->add_option("--sigma-scale-single", o.params.sigma_scale_single,
+                  "Factor of the automatic similarity width in a run with --passes 1 (0 = "
+                  "--sigma-scale)")
       ->capture_default_str();
   sub->add_option("--sigma-scale-bilateral", o.params.sigma_scale_bilateral,
                   "Factor of the automatic similarity width in a pass on the bilateral base, "

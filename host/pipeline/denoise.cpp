@@ -141,6 +141,8 @@ void validate(const DenoiseParams& p) {
     bad("sigma-scale-last must be >= 0 (0 = sigma-scale)");
   if (!(p.sigma_scale_bilateral >= 0.0) || !std::isfinite(p.sigma_scale_bilateral))
     bad("sigma-scale-bilateral must be >= 0 (0 = sigma-scale)");
+  if (!(p.sigma_scale_single >= 0.0) || !std::isfinite(p.sigma_scale_single))
+    bad("sigma-scale-single must be >= 0 (0 = sigma-scale)");
   if (!(p.self_weight >= 0.0) || !std::isfinite(p.self_weight))
     bad("self-weight must be >= 0 (0 = weight 1, as the paper)");
   if (p.search < 0 || p.search > 8) bad("search must be in [0, 8]");
@@ -434,9 +436,12 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       if (!(b.flags[k] & SF_FLAG_ISOLATED))
         h.push_back(std::fabs(b.vx[k] * b.nx[k] + b.vy[k] * b.ny[k] + b.vz[k] * b.nz[k]));
     // MCM stopped early: V holds the shape's shrinkage besides the noise (bench/quality).
-    // A pass on the bilateral base has its own factor: the sharper first pass that keeps the
-    // MCM base's edges loses PU-Net cells on the bilateral base (bench/quality, sigma-base).
+    // A single pass must both keep the edges and smooth the flats, which two passes split
+    // between a sharp first and a wide last factor. A pass on the bilateral base has its own
+    // factor: the sharper first pass that keeps the MCM base's edges loses PU-Net cells on the
+    // bilateral base (bench/quality, sigma-base).
     const double scale = mcm_stopped                                       ? p.sigma_scale_stopped
+                         : p.passes == 1 && p.sigma_scale_single > 0.0     ? p.sigma_scale_single
                          : last && p.sigma_scale_last > 0.0                ? p.sigma_scale_last
                          : bilateral_base && p.sigma_scale_bilateral > 0.0 ? p.sigma_scale_bilateral
                                                                            : p.sigma_scale;

@@ -86,11 +86,15 @@ struct DenoiseParams {
                                ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
                                ///< 100k cube and cylinder against 0.5; 0.325 against 0.35:
                                ///< cube edges 3.705 against 3.729, below CGAL's bilateral;
-                               ///< with passes = 1, 0.5 is better)
+                               ///< a one-pass run uses sigma_scale_single)
   double sigma_scale_last = 1.0;     ///< sigma_scale of the last pass when passes > 1 (it sees
                                      ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
                                      ///< edges-last: 100k cube 1.956 / 3.729 against 2.029 / 4.040
                                      ///< with 0.5 in both passes; PU-Net 56 of 60 as before)
+  double sigma_scale_single = 0.5;  ///< sigma_scale of a run with passes = 1, which must keep
+                                    ///< the edges and smooth the flats in one go; 0 = sigma_scale
+                                    ///< (bench/quality, onepass: 100k cube 2.165 against 2.582 at
+                                    ///< 0.325, cylinder 2.260 against 2.714)
   double sigma_scale_bilateral = 0.35;  ///< sigma_scale of a pass on the bilateral base, unless
                                         ///< it is the last of several; 0 = sigma_scale
                                         ///< (bench/quality, sigma-base: PU-Net 5k, nearly all
