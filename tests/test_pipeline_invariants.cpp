@@ -333,6 +333,22 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
   EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
 }
 
+// Runs i and j of denoise_each: the same sigma and output, bit for bit.
+void expect_same_run(const std::vector<DenoiseReport>& rep, const std::vector<PointCloud>& out,
+                     std::size_t i, std::size_t j, std::uint64_t seed) {
+  EXPECT_EQ(rep[j].sigma, rep[i].sigma) << "seed " << seed;
+  EXPECT_EQ(out[j].x, out[i].x) << "seed " << seed;
+}
+
+// Run j's automatic sigma is `ratio` x run i's (float32 rounding of the stored sigma), and its
+// output differs.
+void expect_sigma_ratio(const std::vector<DenoiseReport>& rep, const std::vector<PointCloud>& out,
+                        std::size_t i, std::size_t j, double ratio, std::uint64_t seed) {
+  ASSERT_GT(rep[i].sigma, 0.0) << "seed " << seed;
+  EXPECT_NEAR(rep[j].sigma / rep[i].sigma, ratio, 1e-6) << "seed " << seed;
+  EXPECT_NE(out[j].x, out[i].x) << "seed " << seed;
+}
+
 // One denoise run of the same cloud per value of one parameter: the reports and the outputs.
 void denoise_each(const std::vector<double>& x, const std::vector<double>& y,
                   const std::vector<double>& z, DenoiseParams p,
@@ -359,13 +375,9 @@ TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   std::vector<DenoiseReport> rep;
   std::vector<PointCloud> out;
   denoise_each(x, y, z, p, {0.0, 0.5, 0.25}, &DenoiseParams::sigma_scale_last, rep, out);
-  ASSERT_GT(rep[0].sigma, 0.0) << "seed " << seed;
-  // 0 means sigma_scale: the same run, bit for bit.
-  EXPECT_EQ(rep[1].sigma, rep[0].sigma) << "seed " << seed;
-  EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
-  // Half the factor, half the last pass's sigma (float32 rounding of the stored sigma).
-  EXPECT_NEAR(rep[2].sigma / rep[0].sigma, 0.5, 1e-6) << "seed " << seed;
-  EXPECT_NE(out[2].x, out[0].x) << "seed " << seed;
+  // 0 means sigma_scale: the same run, bit for bit. Half the factor, half the last pass's sigma.
+  expect_same_run(rep, out, 0, 1, seed);
+  expect_sigma_ratio(rep, out, 0, 2, 0.5, seed);
   // One pass: the last-pass factor does not apply (the only pass sees the noisy input).
   p.passes = 1;
   p.sigma_scale_last = 0.0;
@@ -392,16 +404,11 @@ TEST(PipelineInvariants, SigmaScaleBilateralSetsOnlyTheBilateralBasePassSigma) {
     std::vector<DenoiseReport> rep;
     std::vector<PointCloud> out;
     denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_bilateral, rep, out);
-    const bool bilateral = base == SmoothBase::Bilateral;
-    ASSERT_GT(rep[0].sigma, 0.0) << "seed " << seed << " bilateral " << bilateral;
-    if (bilateral) {
-      // Half the factor, half the sigma (float32 rounding of the stored sigma).
-      EXPECT_NEAR(rep[1].sigma / rep[0].sigma, 0.5, 1e-6) << "seed " << seed;
-      EXPECT_NE(out[1].x, out[0].x) << "seed " << seed;
-    } else {
-      EXPECT_EQ(rep[1].sigma, rep[0].sigma) << "seed " << seed;
-      EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
-    }
+    SCOPED_TRACE(base == SmoothBase::Bilateral ? "bilateral base" : "MCM base");
+    if (base == SmoothBase::Bilateral)
+      expect_sigma_ratio(rep, out, 0, 1, 0.5, seed);  // half the factor, half the sigma
+    else
+      expect_same_run(rep, out, 0, 1, seed);
   }
 }
 
@@ -417,13 +424,10 @@ TEST(PipelineInvariants, SigmaScaleSingleSetsOnlyAOnePassRunsSigma) {
   std::vector<DenoiseReport> rep;
   std::vector<PointCloud> out;
   denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single, rep, out);
-  ASSERT_GT(rep[0].sigma, 0.0) << "seed " << seed;
-  EXPECT_NEAR(rep[1].sigma / rep[0].sigma, 0.5, 1e-6) << "seed " << seed;
-  EXPECT_NE(out[1].x, out[0].x) << "seed " << seed;
+  expect_sigma_ratio(rep, out, 0, 1, 0.5, seed);
   p.passes = 2;
   denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single, rep, out);
-  EXPECT_EQ(rep[3].sigma, rep[2].sigma) << "seed " << seed;
-  EXPECT_EQ(out[3].x, out[2].x) << "seed " << seed;
+  expect_same_run(rep, out, 2, 3, seed);
 }
 
 TEST(PipelineInvariants, GivenBaseSigmaNReplacesTheEstimate) {
