@@ -66,9 +66,9 @@ __kernel void bilateral_step_tiles(uint ntiles, __global const uint* tiles, uint
   sf_tile_slots(tiles, t, off, &g0, &n, &home, ls);
   const sf_tile tl = sf_tile_load(ls, n, r, px, py, pz, grid_min_x, grid_min_y, grid_min_z,
                                   grid_inv_cell, grid_dim);
+  /* the tile is loaded once, for the plane fit and the weighted pass */
   sf_tile_sums b =
-      sf_tile_ball_sums(ls, n, home, r, r2, px, py, pz, base, grid_min_x, grid_min_y, grid_min_z,
-                        grid_inv_cell, grid_dim, cell_start, cell_count, cell_nbr);
+      sf_tile_ball_sums(tl, home, r2, px, py, pz, base, cell_start, cell_count, cell_nbr);
   float16 e[12];
   sf_eig_sym3_raw_f16(b.a00, b.a01, b.a02, b.a11, b.a12, b.a22, e);
   const float16 nx = e[3], ny = e[4], nz = e[5]; /* sf_eig_sym3(M).vec[0] */

@@ -59,9 +59,10 @@ __kernel void normals_moments_tiles(uint count, uint stride, uint ntiles,
   const float r2 = r * r; /* as the host computes it */
   uint g0, n, home, ls[SF_TILE];
   sf_tile_slots(tiles, t, off, &g0, &n, &home, ls);
+  const sf_tile tl = sf_tile_load(ls, n, r, px, py, pz, grid_min_x, grid_min_y, grid_min_z,
+                                  grid_inv_cell, grid_dim);
   sf_tile_sums b =
-      sf_tile_ball_sums(ls, n, home, r, r2, px, py, pz, base, grid_min_x, grid_min_y, grid_min_z,
-                        grid_inv_cell, grid_dim, cell_start, cell_count, cell_nbr);
+      sf_tile_ball_sums(tl, home, r2, px, py, pz, base, cell_start, cell_count, cell_nbr);
   int k[SF_TILE];
   float o[6][SF_TILE];
   vstore16(b.k, 0, k);

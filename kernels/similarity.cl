@@ -51,20 +51,15 @@ __kernel void local_heights(uint count, __global const float* vx, __global const
 #error "SF_SIM_TILE must be 8 or 16"
 #endif
 
-/* Smallest and largest lane of an int vector. */
-inline int sf_min_lane(sf_intT v) {
+/* Smallest and largest lane of an int vector, in one pass over its lanes. */
+inline void sf_lane_span(sf_intT v, int* lo, int* hi) {
   int a[SF_SIM_TILE];
   sf_vstoreT(v, 0, a);
-  int m = a[0];
-  for (int l = 1; l < SF_SIM_TILE; ++l) m = min(m, a[l]);
-  return m;
-}
-inline int sf_max_lane(sf_intT v) {
-  int a[SF_SIM_TILE];
-  sf_vstoreT(v, 0, a);
-  int m = a[0];
-  for (int l = 1; l < SF_SIM_TILE; ++l) m = max(m, a[l]);
-  return m;
+  *lo = *hi = a[0];
+  for (int l = 1; l < SF_SIM_TILE; ++l) {
+    *lo = min(*lo, a[l]);
+    *hi = max(*hi, a[l]);
+  }
 }
 
 /* The weight W of candidate Q on every lane: w = sf_exp(-((d2 / nodes) / sigma^2)), d2 over the
@@ -162,12 +157,16 @@ __kernel void similarity(
   ub.hx = lx.s0;
   ub.hy = ly.s0;
   ub.hz = lz.s0;
-  ub.x0 = max(0, sf_min_lane(lx) - search);
-  ub.x1 = min(top, sf_max_lane(lx) + search);
-  ub.y0 = max(0, sf_min_lane(ly) - search);
-  ub.y1 = min(top, sf_max_lane(ly) + search);
-  ub.z0 = max(0, sf_min_lane(lz) - search);
-  ub.z1 = min(top, sf_max_lane(lz) + search);
+  int lo, hi;
+  sf_lane_span(lx, &lo, &hi);
+  ub.x0 = max(0, lo - search);
+  ub.x1 = min(top, hi + search);
+  sf_lane_span(ly, &lo, &hi);
+  ub.y0 = max(0, lo - search);
+  ub.y1 = min(top, hi + search);
+  sf_lane_span(lz, &lo, &hi);
+  ub.z0 = max(0, lo - search);
+  ub.z1 = min(top, hi + search);
   const float inv_nodes = 1.0f / (float)SF_NODES;
   sf_floatT ws = (sf_floatT)(0.0f);
   sf_floatT ax = ws, ay = ws, az = ws;

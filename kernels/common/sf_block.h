@@ -344,15 +344,13 @@ inline void sf_tile_store_cov(const sf_tile_sums* s, float* o) {
     SF_TILE_ADD_OUTER(in, ex, ey, ez)                                                        \
   }
 
-/* The tile's points are window slots ls[0 .. n), 1 <= n <= 16, all in cell home. */
-inline sf_tile_sums sf_tile_ball_sums(const uint* ls, uint n, uint home, float r, float r2,
+/* The tile tl (sf_tile_load) holds points of cell home. */
+inline sf_tile_sums sf_tile_ball_sums(const sf_tile tl, uint home, float r2,
                                       __global const float* px, __global const float* py,
-                                      __global const float* pz, uint base, float gx, float gy,
-                                      float gz, float inv_cell, uint dim,
+                                      __global const float* pz, uint base,
                                       __global const uint* cell_start,
                                       __global const uint* cell_count,
                                       __global const uint* cell_nbr) {
-  const sf_tile tl = sf_tile_load(ls, n, r, px, py, pz, gx, gy, gz, inv_cell, dim);
   __global const uint* nbr = cell_nbr + (size_t)home * 27u;
   uint list[SF_TILE_LIST]; /* the candidates in some lane's ball */
   uint nl = 0;
