@@ -10,6 +10,7 @@
 #include <simfilter/error.hpp>
 #include <sstream>
 #include <type_traits>
+#include <utility>
 
 #include "common/sf_morton.h"
 #include "pipeline/stages.hpp"
@@ -137,12 +138,12 @@ void validate(const DenoiseParams& p) {
   if (p.grid < 2 || p.grid > kMaxGrid) bad("grid must be in [2, " + std::to_string(kMaxGrid) + "]");
   if (!(p.sigma >= 0.0) || !std::isfinite(p.sigma)) bad("sigma must be >= 0 (0 = automatic)");
   if (!(p.sigma_scale > 0.0) || !std::isfinite(p.sigma_scale)) bad("sigma-scale must be > 0");
-  if (!(p.sigma_scale_last >= 0.0) || !std::isfinite(p.sigma_scale_last))
-    bad("sigma-scale-last must be >= 0 (0 = sigma-scale)");
-  if (!(p.sigma_scale_bilateral >= 0.0) || !std::isfinite(p.sigma_scale_bilateral))
-    bad("sigma-scale-bilateral must be >= 0 (0 = sigma-scale)");
-  if (!(p.sigma_scale_single >= 0.0) || !std::isfinite(p.sigma_scale_single))
-    bad("sigma-scale-single must be >= 0 (0 = sigma-scale)");
+  // The factors that override sigma_scale for some passes: 0 falls back to it.
+  for (auto [v, name] : {std::pair{p.sigma_scale_last, "sigma-scale-last"},
+                         std::pair{p.sigma_scale_bilateral, "sigma-scale-bilateral"},
+                         std::pair{p.sigma_scale_single, "sigma-scale-single"}})
+    if (!(v >= 0.0) || !std::isfinite(v))
+      bad(std::string(name) + " must be >= 0 (0 = sigma-scale)");
   if (!(p.self_weight >= 0.0) || !std::isfinite(p.self_weight))
     bad("self-weight must be >= 0 (0 = weight 1, as the paper)");
   if (p.search < 0 || p.search > 8) bad("search must be in [0, 8]");
@@ -379,10 +380,11 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   const double span = f1 - f0;
   int steps = 0;
   bool mcm_stopped = false;
-  bool bilateral_base = false;
-  if (p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral)) {
+  auto on_bilateral_base = [&] {
+    return p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral);
+  };
+  if (on_bilateral_base()) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, &choice.first_estimate);
-    bilateral_base = true;
   } else {
     steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
                     p.mcm_stop, &choice.first_step);
@@ -397,10 +399,10 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, &choice.first_estimate);
       steps = 0;
       mcm_stopped = false;
-      bilateral_base = true;
     }
   }
   choice.decided = true;
+  const bool bilateral_base = on_bilateral_base();  // Auto may have switched above
   run.tick("octree", f0 + 0.4 * span);
   run.timed("octree", nullptr, [&] {
     build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads);
