@@ -4,6 +4,7 @@
 // overflows, balls larger than the per-point member cache, isolated points, and points on the
 // grid's border.
 #include <cstring>
+#include <string>
 
 #include "test_opencl_support.hpp"
 
@@ -39,6 +40,15 @@ void expect_same(const std::vector<float>& a, const std::vector<float>& b, const
   EXPECT_EQ(diff, 0u) << what << ": points whose bits differ";
 }
 
+// The three coordinates of one vector field, each compared and named on its own.
+using Field = std::vector<float> Buffers::*;
+void expect_same_xyz(const Buffers& r, const Buffers& o, Field x, Field y, Field z,
+                     const std::string& what) {
+  expect_same(r.*x, o.*x, (what + " x").c_str());
+  expect_same(r.*y, o.*y, (what + " y").c_str());
+  expect_same(r.*z, o.*z, (what + " z").c_str());
+}
+
 TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   OCL_REQUIRE_DEVICE();
   const std::uint32_t seed = 41;
@@ -59,9 +69,7 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
     ref->mcm_step(tree, sp, r);
     ocl->mcm_step(tree, sp, o);
     SCOPED_TRACE("step " + std::to_string(it));
-    expect_same(r.sx, o.sx, "x");
-    expect_same(r.sy, o.sy, "y");
-    expect_same(r.sz, o.sz, "z");
+    expect_same_xyz(r, o, &Buffers::sx, &Buffers::sy, &Buffers::sz, "smooth");
     EXPECT_EQ(r.flags, o.flags);
     b = r;
   }
@@ -78,16 +86,12 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   Buffers rn = b, on = b;
   ref->normals(tree, sp, rn);
   ocl->normals(tree, sp, on);
-  expect_same(rn.nx, on.nx, "normal x");
-  expect_same(rn.ny, on.ny, "normal y");
-  expect_same(rn.nz, on.nz, "normal z");
+  expect_same_xyz(rn, on, &Buffers::nx, &Buffers::ny, &Buffers::nz, "normal");
   EXPECT_EQ(rn.flags, on.flags) << "normals";
   Buffers rf = rn, of = rn;
   ref->frames(tree, sp, rf);
   ocl->frames(tree, sp, of);
-  expect_same(rf.t1x, of.t1x, "t1 x");
-  expect_same(rf.t1y, of.t1y, "t1 y");
-  expect_same(rf.t1z, of.t1z, "t1 z");
+  expect_same_xyz(rf, of, &Buffers::t1x, &Buffers::t1y, &Buffers::t1z, "t1");
   EXPECT_EQ(rf.flags, of.flags) << "frames";
   // One bilateral step (the smooth base where MCM stops early) on the same tree.
   sp.sigma_d = sp.radius / 2;
@@ -96,9 +100,7 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   for (auto* v : {&rb.ox, &rb.oy, &rb.oz, &ob.ox, &ob.oy, &ob.oz}) v->assign(b.n, 0.f);
   ref->bilateral_step(tree, sp, rb);
   ocl->bilateral_step(tree, sp, ob);
-  expect_same(rb.ox, ob.ox, "bilateral x");
-  expect_same(rb.oy, ob.oy, "bilateral y");
-  expect_same(rb.oz, ob.oz, "bilateral z");
+  expect_same_xyz(rb, ob, &Buffers::ox, &Buffers::oy, &Buffers::oz, "bilateral");
   EXPECT_EQ(rb.flags, ob.flags) << "bilateral";
   std::size_t no_frame = 0;
   for (auto f : rn.flags) no_frame += (f & SF_FLAG_ISOLATED) != 0;
