@@ -230,6 +230,28 @@ def run_simfilter(cli, case, mode, opts, tag, fmt="xyz", threads=2):
     return case.metrics(pts), dt, cmd
 
 
+# One MCM step on a noisy plane at the k = 30 radius (noise_estimators.py plane): sigma / r
+# against the median displacement over r, up to the peak; beyond it m / r falls again.
+MCM_PLANE_TABLE = ((0.0, 0.0), (0.0231, 0.0153), (0.0460, 0.0303), (0.0916, 0.0592),
+                   (0.1783, 0.1093), (0.2575, 0.1440), (0.3284, 0.1592), (0.3917, 0.1604))
+
+
+def corrected_mcm_noise(estimate, radius):
+    """The MCM noise estimate (1.4826 x median step) read through the plane's table: the noise
+    whose truncated step gives that median (the peak's where it is above the table)."""
+    s, a = zip(*MCM_PLANE_TABLE)
+    return float(np.interp(min(estimate / 1.4826 / radius, a[-1]), a, s)) * radius
+
+
+def mcm_noise_estimate(cli, case):
+    """1.4826 x the median displacement of one MCM step at the case's radius."""
+    out = os.path.join(case.workdir, case.name + ".step.xyz")
+    run_one_mcm_step(cli, case.paths["xyz"], out, case.radius)
+    est = 1.4826 * float(np.median(np.linalg.norm(read_xyz(out) - case.noisy, axis=1)))
+    os.remove(out)
+    return est
+
+
 def run_one_mcm_step(cli, inp, out, radius=None):
     """`simfilter smooth --mcm-iterations 1` (the automatic radius unless one is given)."""
     cmd = [cli, "smooth", inp, "-o", out, "--mcm-iterations", "1", "--backend", "auto"]

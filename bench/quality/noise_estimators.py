@@ -1,18 +1,27 @@
 #!/usr/bin/python3
 # noise_estimators.py: automatic noise estimates against the true noise on the PU-Net cells.
 """Usage (from the repository root, after building build/simfilter):
-  /usr/bin/python3 bench/quality/noise_estimators.py
+  /usr/bin/python3 bench/quality/noise_estimators.py          the 60 PU-Net cells
+  /usr/bin/python3 bench/quality/noise_estimators.py plane    the MCM estimate on a noisy plane
 
 For each of the 60 PU-Net 5k cells (noise 1 / 2 / 3 % of the bounding-sphere radius), the
 ratio of each estimate to the true noise's standard deviation:
   mcm      1.4826 x the median displacement of one MCM step at the k = 30 radius (what the
            bilateral base's automatic width is scaled from)
+  mcm-corr the same corrected for the ball's truncation of the noise, by the plane's table
+           (harness.MCM_PLANE_TABLE, printed by the `plane` mode)
   plane16, quad16, plane30, quad30
            the RMS residual of a plane or a quadric (height over the PCA frame) fitted to the
            16 or 30 nearest neighbours, divided by the degrees of freedom left; median over the
            points
 and, last, each estimate's spread over the cells (largest ratio over smallest). An estimate that
-the bilateral base could use without a per-cloud scale would have a spread near 1."""
+the bilateral base could use without a per-cloud scale would have a spread near 1.
+
+`plane`: a unit square of 20,000 points with Gaussian noise of standard deviation sigma, the
+radius at k = 30; prints sigma / r, the median displacement m of one MCM step over r (interior
+points), and 1.4826 m / sigma. Once the noise is a sizeable fraction of the ball, the ball cuts
+the noise slab and its plane follows the centre point: the estimate reads low, and m / r peaks
+near sigma / r = 0.39 (harness.MCM_PLANE_TABLE holds its rising branch)."""
 import os
 import sys
 import tempfile
@@ -42,14 +51,28 @@ def fit_residual(pts, k, quadric):
     return float(np.median(np.sqrt((res ** 2).sum(1) / (k - len(cols)))))
 
 
-def mcm_estimate(case, tmp):
-    out = os.path.join(tmp, "step.xyz")
-    H.run_one_mcm_step(CLI, case.paths["xyz"], out, case.radius)
-    return 1.4826 * float(np.median(np.linalg.norm(H.read_xyz(out) - case.noisy, axis=1)))
+def plane_table():
+    rng = np.random.default_rng(5)
+    n = 20000
+    print("sigma/r    m/r   1.4826 m/sigma")
+    with tempfile.TemporaryDirectory() as tmp:
+        for sig in (0.0005, 0.001, 0.002, 0.004, 0.006, 0.008, 0.01, 0.013, 0.016, 0.02, 0.025):
+            xy = rng.uniform(0, 1, (n, 2))
+            noisy = np.c_[xy, np.zeros(n)] + rng.normal(scale=sig, size=(n, 3))
+            r = H.radius_for_k(noisy, 30)
+            inp, out = os.path.join(tmp, "in.xyz"), os.path.join(tmp, "out.xyz")
+            H.write_xyz(inp, noisy)
+            H.run_one_mcm_step(CLI, inp, out, r)
+            inner = np.all((xy > 2 * r) & (xy < 1 - 2 * r), axis=1)
+            m = float(np.median(np.linalg.norm(H.read_xyz(out) - noisy, axis=1)[inner]))
+            print(f"{sig / r:7.4f} {m / r:7.4f} {1.4826 * m / sig:8.3f}", flush=True)
+    return 0
 
 
 def main():
-    names = ["mcm", "plane16", "quad16", "plane30", "quad30"]
+    if sys.argv[1:] == ["plane"]:
+        return plane_table()
+    names = ["mcm", "mcm-corr", "plane16", "quad16", "plane30", "quad30"]
     print("cell                     " + " ".join(f"{n:>8s}" for n in names))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -59,7 +82,8 @@ def main():
                 continue
             for nf in (0.01, 0.02, 0.03):
                 case = H.real_case("punet-mc5k/" + f, nf, tmp)
-                est = [mcm_estimate(case, tmp)]
+                m = H.mcm_noise_estimate(CLI, case)
+                est = [m, H.corrected_mcm_noise(m, case.radius)]
                 est += [fit_residual(case.noisy, k, quad) for k in (16, 30) for quad in (False, True)]
                 r = np.array(est) / case.noise_std
                 rows.append(r)

@@ -138,6 +138,11 @@ def cmd_real(args):
                     # standard deviation), as a user who knows the scanner's noise would pass it.
                     if "base_sigma_n_noise" in opts:
                         opts["base_sigma_n"] = float(opts.pop("base_sigma_n_noise")) * case.noise_std
+                    # base_sigma_n_corr: the same width from the MCM estimate corrected for the
+                    # ball's truncation of the noise (harness.corrected_mcm_noise), as a multiple.
+                    if "base_sigma_n_corr" in opts:
+                        est = H.corrected_mcm_noise(H.mcm_noise_estimate(args.cli, case), case.radius)
+                        opts["base_sigma_n"] = float(opts.pop("base_sigma_n_corr")) * est
                     if opts.get("radius") == "auto":
                         opts["radius"] = None
                     tag = "_".join(f"{k}{v}" for k, v in combo.items()) or "default"
