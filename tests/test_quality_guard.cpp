@@ -146,7 +146,7 @@ constexpr double kSparseNoise = 0.01;  // of the radius, per coordinate
 // MCM base without it 2.343e-3; our bilateral, better of 2 and 3 iterations, 9.116e-3.
 // Bounds: the measured ratios plus slack.
 constexpr double kMaxSparseRatio = 0.3;    // default / bilateral (measured 0.233)
-constexpr double kMaxDefaultRatio = 0.95;  // default / MCM without the stop (measured 0.906)
+constexpr double kMaxDefaultRatio = 0.95;  // default / MCM without the stop (measured 0.938)
 constexpr double kMaxStopRatio = 0.85;     // MCM with the stop / without (measured 0.789)
 
 TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {

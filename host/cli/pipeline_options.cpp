@@ -136,8 +136,10 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
       ->check(CLI::IsMember({"auto", "mcm", "bilateral"}));
   sub->add_option("--base-iterations", o.params.base_iterations, "Bilateral base: bilateral steps")
       ->capture_default_str();
-  sub->add_option("--base-sigma-n-scale", o.params.base_sigma_n_scale,
-                  "Bilateral base: sigma-n = scale x 1.4826 median displacement of one MCM step")
+  sub->add_option(
+         "--base-sigma-n-scale", o.params.base_sigma_n_scale,
+         "Bilateral base: sigma-n = scale x the noise estimate (median residual of quadric fits "
+         "over each point's 16 nearest, corrected for noise comparable to the spacing)")
       ->capture_default_str();
   sub->add_option("--base-sigma-n", o.params.base_sigma_n,
                   "Bilateral base: sigma-n, length units, e.g. 2.5 x a scanner's known noise "
@@ -223,6 +225,8 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   s.add("degenerate", "degenerate frames", static_cast<std::uint64_t>(rep.degenerate));
   s.add("radius", "radius", rep.radius, "(length)");
   s.add("sigma", "sigma", rep.sigma, "(length)");
+  if (rep.base_sigma_n > 0)
+    s.add("base_sigma_n", "bilateral base sigma_n", rep.base_sigma_n, "(length)");
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(rep.octree_level));
   if (rep.passes > 0) {
     s.add("passes", "passes run", static_cast<std::uint64_t>(rep.passes));

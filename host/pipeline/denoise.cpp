@@ -326,12 +326,21 @@ double mcm_displacement_scale(StageBackend& be, const Octree& tree, const StageP
   return 1.4826 * step;
 }
 
-// Bilateral smooth base: `iterations` bilateral steps from b.s*, the octree rebuilt before each;
-// sigma_n from one MCM step on the pass's input. A given base_sigma_n is the first pass's;
-// a later pass scales it as its estimate fell from the first pass's (*first_estimate, set by
-// the first pass), as the automatic width does. Leaves the result in b.s*.
+// Which base the passes use, decided in the first pass (SmoothBase::Auto).
+struct BaseChoice {
+  double first_step = 0.0;      // median displacement of the first pass's first MCM step
+  double first_estimate = 0.0;  // the first bilateral-base pass's MCM noise estimate
+  double first_width = 0.0;     // that pass's sigma_n
+  bool bilateral = false;       // Auto: the first pass's MCM stopped early
+  bool decided = false;
+};
+
+// Bilateral smooth base: `iterations` bilateral steps from b.s*, the octree rebuilt before each.
+// The first pass's sigma_n: base_sigma_n when given, else base_sigma_n_scale x the quadric
+// noise estimate of its input. A later pass scales it as the MCM noise estimate (one MCM step)
+// fell from the first pass's. Leaves the result in b.s*.
 void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams sp,
-                        const DenoiseParams& p, double f0, double f1, double* first_estimate) {
+                        const DenoiseParams& p, double f0, double f1, BaseChoice& choice) {
   sp.sigma_d = 0.5f * sp.radius;
   b.ox.assign(b.n, 0.f);
   b.oy.assign(b.n, 0.f);
@@ -343,12 +352,19 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
     if (it == 0)
       run.timed("mcm", &be, [&] {
         const double est = mcm_displacement_scale(be, tree, sp, b);
-        if (!(*first_estimate > 0.0)) *first_estimate = est;
-        // Given (a scanner's known noise): the first pass's width, scaled down as the passes
-        // remove noise.
-        const double w = !(p.base_sigma_n > 0.0) ? p.base_sigma_n_scale * est
-                         : *first_estimate > 0.0 ? p.base_sigma_n * est / *first_estimate
-                                                 : p.base_sigma_n;  // noise-free input
+        if (!(choice.first_estimate > 0.0)) {
+          choice.first_estimate = est;
+          // The MCM estimate reads the shape's curvature and thin parts and the ball's
+          // truncation of the noise besides the noise: 0.58-2.43 x the true noise over the
+          // PU-Net cells, against 1.00-2.69 x for the quadric fits (bench/quality,
+          // noise_estimators.py; punet-quad: geometric-mean ratio 0.833 against 0.859).
+          choice.first_width = p.base_sigma_n > 0.0
+                                   ? p.base_sigma_n
+                                   : p.base_sigma_n_scale * quadric_noise_estimate(tree, sp.radius);
+        }
+        const double w = choice.first_estimate > 0.0
+                             ? choice.first_width * est / choice.first_estimate
+                             : choice.first_width;  // noise-free input
         sp.sigma_n = static_cast<float>(std::max(w, 1e-6 * static_cast<double>(sp.radius)));
       });
     run.timed("mcm", &be, [&] {
@@ -364,14 +380,6 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
       f = static_cast<std::uint8_t>((f & ~SF_FLAG_BILATERAL) | SF_FLAG_ISOLATED_MCM);
 }
 
-// Which base the passes use, decided in the first pass (SmoothBase::Auto).
-struct BaseChoice {
-  double first_step = 0.0;      // median displacement of the first pass's first MCM step
-  double first_estimate = 0.0;  // the first bilateral-base pass's noise estimate
-  bool bilateral = false;       // Auto: the first pass's MCM stopped early
-  bool decided = false;
-};
-
 // The filter up to the descriptors (and sigma) for one pass: smooth base, the smooth cloud's
 // octree, V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
 // Returns the MCM steps kept (0 for a bilateral base). `last`: the last of several passes.
@@ -384,7 +392,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     return p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral);
   };
   if (on_bilateral_base()) {
-    run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, &choice.first_estimate);
+    run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice);
   } else {
     steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
                     p.mcm_stop, &choice.first_step);
@@ -396,7 +404,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       b.sx = b.px;
       b.sy = b.py;
       b.sz = b.pz;
-      run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, &choice.first_estimate);
+      run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice);
       steps = 0;
       mcm_stopped = false;
     }
@@ -624,6 +632,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     }
   }
   s.report.sigma = sp.sigma;
+  s.report.base_sigma_n = choice.first_width;
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
@@ -766,6 +775,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
     out[s.valid.index[b.input_index[q]]] = SF_EXP(-((d2 * inv_gg) * inv_s2));
   }
   s.report.sigma = sp.sigma;
+  s.report.base_sigma_n = choice.first_width;
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);

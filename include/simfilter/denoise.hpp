@@ -72,14 +72,18 @@ struct DenoiseParams {
                                        ///< 56 of 60 PU-Net cells; the same on 100k)
   int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
                             ///< passes beat 2 steps)
-  double base_sigma_n_scale = 2.0;  ///< bilateral base: sigma_n = scale x 1.4826 median
-                                    ///< displacement of one MCM step (as BilateralParams)
+  double base_sigma_n_scale = 2.5;  ///< bilateral base: the first pass's sigma_n = scale x
+                                    ///< the noise estimate of local quadric fits (16 nearest,
+                                    ///< read through a noisy plane's table); a later pass scales
+                                    ///< it as one MCM step's displacement falls (bench/quality,
+                                    ///< punet-quad: PU-Net 5k geometric-mean ratio 0.833 at 2 and
+                                    ///< 2.5, 0.839 at 3, against 0.859 with the MCM estimate)
   double base_sigma_n = 0.0;  ///< bilateral base: the first pass's sigma_n, length units, when
-                              ///< the noise is known (later passes scale it as their estimate
-                              ///< falls); 0 = base_sigma_n_scale x the estimate above
+                              ///< the noise is known (later passes scale it as above);
+                              ///< 0 = base_sigma_n_scale x the estimate above
                               ///< (bench/quality, punet-known: 2-2.5 x the noise's standard
                               ///< deviation wins 57 of 60 PU-Net 5k cells, geometric-mean ratio
-                              ///< 0.823-0.826, against 56 and 0.859 with the estimate)
+                              ///< 0.823-0.826, against 56 and 0.833 with the estimate)
   int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
   double sigma_scale = 0.325;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
@@ -171,6 +175,8 @@ struct DenoiseReport {
   std::string notice;   ///< one line on how the backend was chosen (Auto fell back), or empty
   double radius = 0.0;  ///< ball radius used, length units
   double sigma = 0.0;   ///< similarity width used (last pass), length units
+  double base_sigma_n = 0.0;  ///< bilateral base: the first pass's normal-offset width, length
+                              ///< units; 0 when the passes used MCM
   int octree_level = 0;
   int passes = 0;              ///< whole-filter passes run (a later pass whose MCM is pure
                                ///< shrinkage from its second step on is not run)

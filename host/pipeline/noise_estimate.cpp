@@ -1,0 +1,97 @@
+// noise_estimate.cpp: the cloud's noise from local quadric fits, read through a noisy plane's
+// table.
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "common/sf_morton.h"
+#include "pipeline/stages.hpp"
+
+namespace simfilter::pipeline {
+
+namespace {
+
+constexpr int kFitNeighbors = 16;          // the point and its 15 nearest
+constexpr std::size_t kMaxSample = 20000;  // fits per cloud: the estimate is one number
+
+// One quadric fit on a noisy plane, sigma / rho16 against the median residual / rho16 (rho16:
+// median distance to the 16th nearest point; bench/quality/noise_estimators.py plane-quadric).
+// The residual reads 0.96 of the noise while the noise is small against the spacing, and less
+// once the 16 nearest points thin out across the noise slab; the table undoes that. Beyond its
+// last row it is nearly flat (0.342 -> 0.357 from 0.84 to 1.34): the reading is clamped there.
+constexpr double kPlaneTable[][2] = {{0.0, 0.0},       {0.0324, 0.0313}, {0.0648, 0.0629},
+                                     {0.1278, 0.1219}, {0.2439, 0.2173}, {0.3465, 0.2754},
+                                     {0.4342, 0.3028}, {0.5137, 0.3164}, {0.6193, 0.3298},
+                                     {0.7206, 0.3381}, {0.8427, 0.3424}};
+
+double median_of(std::vector<double>& v) {
+  if (v.empty()) return 0.0;
+  const std::size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
+  return v[m];
+}
+
+double through_table(double reading) {
+  constexpr std::size_t rows = sizeof(kPlaneTable) / sizeof(kPlaneTable[0]);
+  if (reading >= kPlaneTable[rows - 1][1]) return kPlaneTable[rows - 1][0];
+  for (std::size_t i = 1; i < rows; ++i)
+    if (reading < kPlaneTable[i][1]) {
+      const double t =
+          (reading - kPlaneTable[i - 1][1]) / (kPlaneTable[i][1] - kPlaneTable[i - 1][1]);
+      return kPlaneTable[i - 1][0] + t * (kPlaneTable[i][0] - kPlaneTable[i - 1][0]);
+    }
+  return kPlaneTable[rows - 1][0];
+}
+
+}  // namespace
+
+double quadric_noise_estimate(const Octree& tree, float radius) {
+  const std::size_t n = tree.num_points();
+  if (n < static_cast<std::size_t>(kFitNeighbors)) return 0.0;
+  const auto& X = tree.sorted_x();
+  const auto& Y = tree.sorted_y();
+  const auto& Z = tree.sorted_z();
+  const std::size_t stride = (n + kMaxSample - 1) / kMaxSample;  // sorted order: spread in space
+  std::vector<double> residual, rho;
+  std::vector<std::uint32_t> ball;
+  std::vector<std::pair<float, std::uint32_t>> near;
+  for (std::size_t k = 0; k < n; k += stride) {
+    // The 16 nearest: the ball at the filter's radius, widened until it holds them.
+    float r = radius;
+    for (int grow = 0; grow < 8; ++grow, r *= 2.f) {
+      ball.clear();
+      tree.ball(X[k], Y[k], Z[k], r, ball);
+      if (ball.size() >= static_cast<std::size_t>(kFitNeighbors)) break;
+    }
+    if (ball.size() < static_cast<std::size_t>(kFitNeighbors)) continue;
+    near.clear();
+    for (const std::uint32_t q : ball)
+      near.emplace_back(sf_dist2(X[k], Y[k], Z[k], X[q], Y[q], Z[q]), q);
+    std::partial_sort(near.begin(), near.begin() + kFitNeighbors, near.end());  // ties: slot
+    Eigen::Matrix<double, kFitNeighbors, 3> d;
+    for (int j = 0; j < kFitNeighbors; ++j) {
+      const std::uint32_t q = near[j].second;
+      d.row(j) << double(X[q]) - X[k], double(Y[q]) - Y[k], double(Z[q]) - Z[k];
+    }
+    const Eigen::Matrix<double, kFitNeighbors, 3> c = d.rowwise() - d.colwise().mean();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.transpose() * c);
+    // Height over the PCA frame, relative to the point itself: h = a + b u + c v + quadric.
+    const Eigen::Matrix<double, kFitNeighbors, 3> uvh = d * eig.eigenvectors();  // n, t2, t1
+    Eigen::Matrix<double, kFitNeighbors, 6> a;
+    for (int j = 0; j < kFitNeighbors; ++j) {
+      const double u = uvh(j, 2), v = uvh(j, 1);
+      a.row(j) << 1.0, u, v, u * u, u * v, v * v;
+    }
+    const Eigen::Matrix<double, 6, 6> ata =
+        a.transpose() * a + 1e-12 * Eigen::Matrix<double, 6, 6>::Identity();
+    const Eigen::Matrix<double, 6, 1> coef = ata.ldlt().solve(a.transpose() * uvh.col(0));
+    const double ss = (uvh.col(0) - a * coef).squaredNorm();
+    residual.push_back(std::sqrt(ss / (kFitNeighbors - 6)));  // degrees of freedom left
+    rho.push_back(std::sqrt(static_cast<double>(near[kFitNeighbors - 1].first)));
+  }
+  const double spacing = median_of(rho);
+  if (!(spacing > 0.0)) return 0.0;
+  return through_table(median_of(residual) / spacing) * spacing;
+}
+
+}  // namespace simfilter::pipeline
