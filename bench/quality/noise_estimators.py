@@ -2,7 +2,8 @@
 # noise_estimators.py: automatic noise estimates against the true noise on the PU-Net cells.
 """Usage (from the repository root, after building build/simfilter):
   /usr/bin/python3 bench/quality/noise_estimators.py          the 60 PU-Net cells
-  /usr/bin/python3 bench/quality/noise_estimators.py plane    the MCM estimate on a noisy plane
+  /usr/bin/python3 bench/quality/noise_estimators.py plane    the MCM and quadric estimates on a
+                                                              noisy plane (their tables)
 
 For each of the 60 PU-Net 5k cells (noise 1 / 2 / 3 % of the bounding-sphere radius), the
 ratio of each estimate to the true noise's standard deviation:
@@ -14,6 +15,8 @@ ratio of each estimate to the true noise's standard deviation:
            the RMS residual of a plane or a quadric (height over the PCA frame) fitted to the
            16 or 30 nearest neighbours, divided by the degrees of freedom left; median over the
            points
+  library  the bilateral base's estimate in the library (quad16 read through the plane's
+           table; the `base_sigma_n` the CLI reports with --base-sigma-n-scale 1)
 and, last, each estimate's spread over the cells (largest ratio over smallest). An estimate that
 the bilateral base could use without a per-cloud scale would have a spread near 1.
 
@@ -21,8 +24,12 @@ the bilateral base could use without a per-cloud scale would have a spread near 
 radius at k = 30; prints sigma / r, the median displacement m of one MCM step over r (interior
 points), and 1.4826 m / sigma. Once the noise is a sizeable fraction of the ball, the ball cuts
 the noise slab and its plane follows the centre point: the estimate reads low, and m / r peaks
-near sigma / r = 0.39 (harness.MCM_PLANE_TABLE holds its rising branch)."""
+near sigma / r = 0.39 (harness.MCM_PLANE_TABLE holds its rising branch). Then, for the quadric
+fit over the 16 nearest: sigma / rho16 and quad16 / rho16 (rho16 the median distance to the
+16th nearest point), the table of host/pipeline/noise_estimate.cpp, and quad16 / sigma."""
+import json
 import os
+import subprocess
 import sys
 import tempfile
 
@@ -54,6 +61,7 @@ def fit_residual(pts, k, quadric):
 def plane_table():
     rng = np.random.default_rng(5)
     n = 20000
+    quad = []
     print("sigma/r    m/r   1.4826 m/sigma")
     with tempfile.TemporaryDirectory() as tmp:
         for sig in (0.0005, 0.001, 0.002, 0.004, 0.006, 0.008, 0.01, 0.013, 0.016, 0.02, 0.025):
@@ -66,13 +74,26 @@ def plane_table():
             inner = np.all((xy > 2 * r) & (xy < 1 - 2 * r), axis=1)
             m = float(np.median(np.linalg.norm(H.read_xyz(out) - noisy, axis=1)[inner]))
             print(f"{sig / r:7.4f} {m / r:7.4f} {1.4826 * m / sig:8.3f}", flush=True)
+            rho = float(np.median(cKDTree(noisy).query(noisy, 16)[0][:, -1]))
+            quad.append((sig, rho, fit_residual(noisy, 16, True)))
+    print("sigma/rho16  quad16/rho16  quad16/sigma")
+    for sig, rho, e in quad:
+        print(f"{sig / rho:9.4f} {e / rho:12.4f} {e / sig:12.3f}")
     return 0
+
+
+def library_estimate(case, tmp):
+    out = os.path.join(tmp, "out.xyz")
+    res = subprocess.run([CLI, "denoise", case.paths["xyz"], "-o", out, "--json", "--base",
+                          "bilateral", "--passes", "1", "--base-sigma-n-scale", "1"],
+                         check=True, capture_output=True, text=True)
+    return float(json.loads(res.stdout)["base_sigma_n"])
 
 
 def main():
     if sys.argv[1:] == ["plane"]:
         return plane_table()
-    names = ["mcm", "mcm-corr", "plane16", "quad16", "plane30", "quad30"]
+    names = ["mcm", "mcm-corr", "plane16", "quad16", "plane30", "quad30", "library"]
     print("cell                     " + " ".join(f"{n:>8s}" for n in names))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -85,6 +106,7 @@ def main():
                 m = H.mcm_noise_estimate(CLI, case)
                 est = [m, H.corrected_mcm_noise(m, case.radius)]
                 est += [fit_residual(case.noisy, k, quad) for k in (16, 30) for quad in (False, True)]
+                est.append(library_estimate(case, tmp))
                 r = np.array(est) / case.noise_std
                 rows.append(r)
                 print(f"{case.name:24s} " + " ".join(f"{x:8.2f}" for x in r), flush=True)
