@@ -8,7 +8,8 @@
 For each of the 60 PU-Net 5k cells (noise 1 / 2 / 3 % of the bounding-sphere radius), the
 ratio of each estimate to the true noise's standard deviation:
   mcm      1.4826 x the median displacement of one MCM step at the k = 30 radius (what the
-           bilateral base's automatic width is scaled from)
+           bilateral base's first width was scaled from before `library`; later passes still
+           scale that width as this estimate falls)
   mcm-corr the same corrected for the ball's truncation of the noise, by the plane's table
            (harness.MCM_PLANE_TABLE, printed by the `plane` mode)
   plane16, quad16, plane30, quad30
