@@ -1,7 +1,9 @@
 #!/usr/bin/python3
-# noise_estimators.py: automatic noise estimates against the true noise on the PU-Net cells.
+# noise_estimators.py: automatic noise estimates against the true noise (PU-Net, synthetic shapes).
 """Usage (from the repository root, after building build/simfilter):
   /usr/bin/python3 bench/quality/noise_estimators.py          the 60 PU-Net cells
+  /usr/bin/python3 bench/quality/noise_estimators.py synthetic  the 100k cube, cylinder, sphere,
+                                                              plate at 0.1-1 % noise
   /usr/bin/python3 bench/quality/noise_estimators.py plane    the MCM and quadric estimates on a
                                                               noisy plane (their tables)
 
@@ -18,8 +20,10 @@ ratio of each estimate to the true noise's standard deviation:
            points
   library  the bilateral base's estimate in the library (quad16 read through the plane's
            table; the `base_sigma_n` the CLI reports with --base-sigma-n-scale 1)
-and, last, each estimate's spread over the cells (largest ratio over smallest). An estimate that
-the bilateral base could use without a per-cloud scale would have a spread near 1.
+and the ratio of the first to the last (mcm / library: above 1 where one MCM step moves the
+points more than the noise), and, last, each estimate's spread over the cells (largest ratio
+over smallest). An estimate that the bilateral base could use without a per-cloud scale would
+have a spread near 1. `synthetic`: the same columns on the 100k shapes.
 
 `plane`: a unit square of 20,000 points with Gaussian noise of standard deviation sigma, the
 radius at k = 30; prints sigma / r, the median displacement m of one MCM step over r (interior
@@ -91,26 +95,37 @@ def library_estimate(case, tmp):
     return float(json.loads(res.stdout)["base_sigma_n"])
 
 
+def cases(which, tmp):
+    """The 60 PU-Net cells, or the 100k synthetic shapes at 0.1-1 % of the diagonal."""
+    if which == "synthetic":
+        for shape in ("cube", "cylinder", "sphere", "plate"):
+            for nf in (0.001, 0.0025, 0.005, 0.01):
+                yield H.synthetic_case(shape, 100000, nf, tmp)
+        return
+    folder = os.path.join(H.DATA, "punet-mc5k")
+    for f in sorted(os.listdir(folder)):
+        if f.endswith(".xyz"):
+            for nf in (0.01, 0.02, 0.03):
+                yield H.real_case("punet-mc5k/" + f, nf, tmp)
+
+
 def main():
     if sys.argv[1:] == ["plane"]:
         return plane_table()
+    which = "synthetic" if sys.argv[1:] == ["synthetic"] else "punet"
     names = ["mcm", "mcm-corr", "plane16", "quad16", "plane30", "quad30", "library"]
-    print("cell                     " + " ".join(f"{n:>8s}" for n in names))
+    print("cell                     " + " ".join(f"{n:>8s}" for n in names) + "  mcm/library")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        folder = os.path.join(H.DATA, "punet-mc5k")
-        for f in sorted(os.listdir(folder)):
-            if not f.endswith(".xyz"):
-                continue
-            for nf in (0.01, 0.02, 0.03):
-                case = H.real_case("punet-mc5k/" + f, nf, tmp)
-                m = H.mcm_noise_estimate(CLI, case)
-                est = [m, H.corrected_mcm_noise(m, case.radius)]
-                est += [fit_residual(case.noisy, k, quad) for k in (16, 30) for quad in (False, True)]
-                est.append(library_estimate(case, tmp))
-                r = np.array(est) / case.noise_std
-                rows.append(r)
-                print(f"{case.name:24s} " + " ".join(f"{x:8.2f}" for x in r), flush=True)
+        for case in cases(which, tmp):
+            m = H.mcm_noise_estimate(CLI, case)
+            est = [m, H.corrected_mcm_noise(m, case.radius)]
+            est += [fit_residual(case.noisy, k, quad) for k in (16, 30) for quad in (False, True)]
+            est.append(library_estimate(case, tmp))
+            r = np.array(est) / case.noise_std
+            rows.append(r)
+            print(f"{case.name:24s} " + " ".join(f"{x:8.2f}" for x in r) + f"  {r[0] / r[-1]:8.3f}",
+                  flush=True)
     rows = np.array(rows)
     print("spread (max / min)       " + " ".join(f"{x:8.2f}" for x in rows.max(0) / rows.min(0)))
     return 0
