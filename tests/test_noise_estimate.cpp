@@ -1,5 +1,5 @@
-// test_noise_estimate.cpp: the quadric-fit noise estimate against known noise, and its use as the
-// bilateral base's width.
+// test_noise_estimate.cpp: estimate_noise (quadric fits) against known noise, its use as the
+// bilateral base's width, and `simfilter info`'s report of it.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,15 +7,16 @@
 #include <string>
 #include <vector>
 
-#include "pipeline/stages.hpp"
 #include "simfilter/cloud.hpp"
 #include "simfilter/denoise.hpp"
+#include "simfilter/io.hpp"
+#include "simfilter/octree.hpp"
 #include "support/test_support.hpp"
 
 namespace {
 
 using simfilter::Octree;
-using simfilter::pipeline::quadric_noise_estimate;
+using simfilter::estimate_noise;
 
 struct Points {
   std::vector<float> x, y, z;
@@ -55,7 +56,7 @@ Points noisy_sphere(std::size_t n, double sigma, unsigned seed) {
 double estimate(const Points& p, float radius) {
   Octree tree;
   tree.build(p.x.data(), p.y.data(), p.z.data(), p.x.size(), radius, 1);
-  return quadric_noise_estimate(tree, radius);
+  return estimate_noise(tree, radius);
 }
 
 // The table comes from other draws of the same plane (bench/quality/noise_estimators.py
@@ -125,6 +126,24 @@ TEST(NoiseEstimate, IsTheBilateralBaseWidthUnlessOneIsGiven) {
   p.base = simfilter::SmoothBase::Mcm;
   c = simfilter::make_cloud(x, y, z);
   EXPECT_EQ(simfilter::denoise(c, p).base_sigma_n, 0.0) << "seed " << seed;
+}
+
+TEST(NoiseEstimate, InfoReportsIt) {
+  // `simfilter info` builds the octree at the k = 30 radius and reports the estimate, what a
+  // user would pass a multiple of as --base-sigma-n.
+  const unsigned seed = 4500;
+  const double sigma = 0.004;
+  const Points p = noisy_plane(20000, sigma, seed);
+  std::vector<double> x(p.x.begin(), p.x.end()), y(p.y.begin(), p.y.end()),
+      z(p.z.begin(), p.z.end());
+  const std::string path = simfilter_test::tmp("plane.ply");
+  simfilter::write_cloud(path, simfilter::make_cloud(x, y, z));
+  std::string text;
+  ASSERT_EQ(simfilter_test::run_cli("--json info '" + path + "'", &text), 0) << text;
+  const std::size_t at = text.find("\"noise\":");
+  ASSERT_NE(at, std::string::npos) << text;
+  const double noise = std::stod(text.substr(at + 8));
+  EXPECT_NEAR(noise / sigma, 1.0, kPlaneTolerance) << "seed " << seed << ": " << text;
 }
 
 }  // namespace

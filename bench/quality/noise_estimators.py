@@ -31,7 +31,7 @@ points), and 1.4826 m / sigma. Once the noise is a sizeable fraction of the ball
 the noise slab and its plane follows the centre point: the estimate reads low, and m / r peaks
 near sigma / r = 0.39 (harness.MCM_PLANE_TABLE holds its rising branch). Then, for the quadric
 fit over the 16 nearest: sigma / rho16 and quad16 / rho16 (rho16 the median distance to the
-16th nearest point), the table of host/pipeline/noise_estimate.cpp, and quad16 / sigma."""
+16th nearest point), the table of host/octree/noise_estimate.cpp, and quad16 / sigma."""
 import json
 import os
 import subprocess

@@ -1,4 +1,4 @@
-// cmd_info.cpp: `simfilter info FILE`: format, counts, properties, bounding box, spacing.
+// cmd_info.cpp: `simfilter info FILE`: format, counts, properties, bounding box, spacing, noise.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -233,6 +233,8 @@ Summary info_summary(const std::string& path, const PointCloud& c, std::size_t s
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(oct.grid().level));
   s.add("octree_cells", "octree cells (non-empty)", static_cast<std::uint64_t>(oct.num_cells()));
   s.add("octree_largest_cell", "octree largest cell (points)", static_cast<std::uint64_t>(largest));
+  // What `denoise --base-sigma-n` would be a multiple of (the automatic width: 2.5 x).
+  s.add("noise", "noise (estimated, quadric fits)", estimate_noise(oct, r30), "units");
   add_extras(s, c);
   if (!c.meta.comments.empty())
     s.add("comments", "comments", static_cast<std::uint64_t>(c.meta.comments.size()));
@@ -242,7 +244,7 @@ Summary info_summary(const std::string& path, const PointCloud& c, std::size_t s
 void register_info(CLI::App& app, CliContext& ctx) {
   auto* sub = app.add_subcommand("info",
                                  "Describe a cloud: format, points, properties, bounding box, "
-                                 "invalid points, spacing");
+                                 "invalid points, spacing, noise");
   auto o = std::make_shared<InfoOptions>();
   sub->add_option("input", o->input, "Input file")->required();
   sub->add_option("--format", o->format,

@@ -360,7 +360,7 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
           // noise_estimators.py; punet-quad: geometric-mean ratio 0.833 against 0.859).
           choice.first_width = p.base_sigma_n > 0.0
                                    ? p.base_sigma_n
-                                   : p.base_sigma_n_scale * quadric_noise_estimate(tree, sp.radius);
+                                   : p.base_sigma_n_scale * estimate_noise(tree, sp.radius);
         }
         const double w = choice.first_estimate > 0.0
                              ? choice.first_width * est / choice.first_estimate

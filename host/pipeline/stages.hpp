@@ -150,13 +150,6 @@ class StageBackend {
   virtual void bilateral_step(const Octree& tree, const StageParams& p, Buffers& b) = 0;
 };
 
-/// The noise of the points the tree holds (standard deviation, length units), on the host for
-/// every backend: the median dof-corrected residual of a quadric height fit over each point's
-/// 16 nearest (a fixed-stride sample of at most 20,000 points), read through a noisy plane's
-/// table so that a noise comparable to the spacing reads true (host/pipeline/noise_estimate.cpp).
-/// `radius`: where the neighbour search starts. 0 for fewer than 16 points.
-double quadric_noise_estimate(const Octree& tree, float radius);
-
 /// The scalar single-threaded reference backend (host/reference/).
 std::unique_ptr<StageBackend> make_reference_backend();
 

@@ -1,18 +1,18 @@
-// noise_estimate.cpp: the cloud's noise from local quadric fits, read through a noisy plane's
-// table.
+// noise_estimate.cpp: estimate_noise, local quadric fits read through a noisy plane's table.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <simfilter/octree.hpp>
 
 #include "common/sf_morton.h"
-#include "pipeline/stages.hpp"
 
-namespace simfilter::pipeline {
+namespace simfilter {
 
 namespace {
 
 constexpr int kFitNeighbors = 16;          // the point and its 15 nearest
 constexpr std::size_t kMaxSample = 20000;  // fits per cloud: the estimate is one number
+constexpr int kMaxGrowth = 2;              // the neighbour search stops at 4 x the radius
 
 // One quadric fit on a noisy plane, sigma / rho16 against the median residual / rho16 (rho16:
 // median distance to the 16th nearest point; bench/quality/noise_estimators.py plane-quadric).
@@ -45,7 +45,7 @@ double through_table(double reading) {
 
 }  // namespace
 
-double quadric_noise_estimate(const Octree& tree, float radius) {
+double estimate_noise(const Octree& tree, float radius) {
   const std::size_t n = tree.num_points();
   if (n < static_cast<std::size_t>(kFitNeighbors)) return 0.0;
   const auto& X = tree.sorted_x();
@@ -56,9 +56,11 @@ double quadric_noise_estimate(const Octree& tree, float radius) {
   std::vector<std::uint32_t> ball;
   std::vector<std::pair<float, std::uint32_t>> near;
   for (std::size_t k = 0; k < n; k += stride) {
-    // The 16 nearest: the ball at the filter's radius, widened until it holds them.
+    // The 16 nearest: the ball at the filter's radius, widened twice at most. A point that
+    // needs more is an outlier or lies in a gap, and a ball many cells wide would cost more
+    // than every other fit (a scan whose points stack in clusters far apart: minutes).
     float r = radius;
-    for (int grow = 0; grow < 8; ++grow, r *= 2.f) {
+    for (int grow = 0; grow <= kMaxGrowth; ++grow, r *= 2.f) {
       ball.clear();
       tree.ball(X[k], Y[k], Z[k], r, ball);
       if (ball.size() >= static_cast<std::size_t>(kFitNeighbors)) break;
@@ -94,4 +96,4 @@ double quadric_noise_estimate(const Octree& tree, float radius) {
   return through_table(median_of(residual) / spacing) * spacing;
 }
 
-}  // namespace simfilter::pipeline
+}  // namespace simfilter
