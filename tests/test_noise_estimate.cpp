@@ -93,6 +93,9 @@ TEST(NoiseEstimate, ScalesWithTheCloudAndNeedsSixteenPoints) {
   for (auto* v : {&p.x, &p.y, &p.z})
     for (float& c : *v) c *= 8.f;  // exact in float: the same neighbours, every offset x 8
   EXPECT_NEAR(estimate(p, 0.24f) / est, 8.0, 8.0 * 1e-9) << "seed " << seed;
+  for (auto* v : {&p.x, &p.y, &p.z})
+    for (float& c : *v) c *= 1.f / 8192.f;  // units of 1e-4: the fit's ridge stays relative
+  EXPECT_NEAR(estimate(p, 0.24f / 8192.f) / est, 1.0 / 1024.0, 1e-9 / 1024.0) << "seed " << seed;
   Points few = noisy_plane(15, 0.003, seed);
   EXPECT_EQ(estimate(few, 0.5f), 0.0);
 }

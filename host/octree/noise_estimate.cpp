@@ -15,7 +15,7 @@ constexpr std::size_t kMaxSample = 20000;  // fits per cloud: the estimate is on
 constexpr int kMaxGrowth = 2;              // the neighbour search stops at 4 x the radius
 
 // One quadric fit on a noisy plane, sigma / rho16 against the median residual / rho16 (rho16:
-// median distance to the 16th nearest point; bench/quality/noise_estimators.py plane-quadric).
+// median distance to the 16th nearest point; bench/quality/noise_estimators.py plane).
 // The residual reads 0.96 of the noise while the noise is small against the spacing, and less
 // once the 16 nearest points thin out across the noise slab; the table undoes that. Beyond its
 // last row it is nearly flat (0.342 -> 0.357 from 0.84 to 1.34): the reading is clamped there.
@@ -70,11 +70,19 @@ double estimate_noise(const Octree& tree, float radius) {
     for (const std::uint32_t q : ball)
       near.emplace_back(sf_dist2(X[k], Y[k], Z[k], X[q], Y[q], Z[q]), q);
     std::partial_sort(near.begin(), near.begin() + kFitNeighbors, near.end());  // ties: slot
+    const double reach = std::sqrt(static_cast<double>(near[kFitNeighbors - 1].first));
+    rho.push_back(reach);
+    if (!(reach > 0.0)) {  // 16 copies of one point: nothing to fit, no noise
+      residual.push_back(0.0);
+      continue;
+    }
+    // Offsets in units of the reach, so that the ridge below is relative whatever the units.
     Eigen::Matrix<double, kFitNeighbors, 3> d;
     for (int j = 0; j < kFitNeighbors; ++j) {
       const std::uint32_t q = near[j].second;
       d.row(j) << double(X[q]) - X[k], double(Y[q]) - Y[k], double(Z[q]) - Z[k];
     }
+    d /= reach;
     const Eigen::Matrix<double, kFitNeighbors, 3> c = d.rowwise() - d.colwise().mean();
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.transpose() * c);
     // Height over the PCA frame, relative to the point itself: h = a + b u + c v + quadric.
@@ -88,8 +96,7 @@ double estimate_noise(const Octree& tree, float radius) {
         a.transpose() * a + 1e-12 * Eigen::Matrix<double, 6, 6>::Identity();
     const Eigen::Matrix<double, 6, 1> coef = ata.ldlt().solve(a.transpose() * uvh.col(0));
     const double ss = (uvh.col(0) - a * coef).squaredNorm();
-    residual.push_back(std::sqrt(ss / (kFitNeighbors - 6)));  // degrees of freedom left
-    rho.push_back(std::sqrt(static_cast<double>(near[kFitNeighbors - 1].first)));
+    residual.push_back(reach * std::sqrt(ss / (kFitNeighbors - 6)));  // dof left: 16 - 6
   }
   const double spacing = median_of(rho);
   if (!(spacing > 0.0)) return 0.0;
