@@ -1,5 +1,4 @@
-// test_quality_guard.cpp: CI guard that default denoise beats the bilateral baseline on a noisy
-// cube.
+// test_quality_guard.cpp: CI guards: default denoise beats the bilateral (cube, sphere, PU-Net).
 //
 // The margins come from bench/quality/RESULTS.md ("CI guard"): on a 30k-point cube with noise
 // 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.325, last pass 1)
@@ -12,11 +11,14 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <fstream>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "simfilter/cloud.hpp"
 #include "simfilter/denoise.hpp"
+#include "support/test_support.hpp"
 
 namespace {
 
@@ -202,5 +204,136 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {
   EXPECT_LT(a, kMaxDefaultRatio * p) << msg;
   EXPECT_LT(m, kMaxStopRatio * p) << msg;
 }
+
+// PU-Net 5k shapes at 3 % noise (of the bounding-sphere radius), where MCM stops and the
+// bilateral base runs: its width from the quadric-fit estimate (the default) against the width
+// the library took before, 2 x 1.4826 x the median displacement of one MCM step. The bench's
+// figures (bench/quality/RESULTS.md, punet-quad; numpy noise): default / bilateral star 0.665,
+// eight 0.821, duck 0.771, against 0.807, 0.956, 0.843 with the MCM width.
+struct PunetCase {
+  const char* name;
+  double max_default_ratio;  // default / bilateral: the test's own measure plus slack
+  double max_gain_ratio;     // default / the MCM-width run: the test's own measure plus slack
+};
+
+// Point-to-surface distance of q to a clean cloud with normals (the bench's real-shape metric):
+// to the tangent plane of the nearest clean point, or to that point if nearer.
+double surface_rmse(const simfilter::PointCloud& out, const std::vector<double>& clean,
+                    const std::vector<double>& normal) {
+  const std::size_t m = clean.size() / 3;
+  double s = 0.0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const double q[3] = {out.absolute(i, 0), out.absolute(i, 1), out.absolute(i, 2)};
+    std::size_t best = 0;
+    double best_d2 = 1e300;
+    for (std::size_t j = 0; j < m; ++j) {  // brute force: 5k x 5k
+      double d2 = 0.0;
+      for (int a = 0; a < 3; ++a) d2 += (q[a] - clean[3 * j + a]) * (q[a] - clean[3 * j + a]);
+      if (d2 < best_d2) best_d2 = d2, best = j;
+    }
+    double h = 0.0;
+    for (int a = 0; a < 3; ++a) h += (q[a] - clean[3 * best + a]) * normal[3 * best + a];
+    const double d = std::min(std::fabs(h), std::sqrt(best_d2));
+    s += d * d;
+  }
+  return std::sqrt(s / static_cast<double>(out.size()));
+}
+
+class PunetGuard : public ::testing::TestWithParam<PunetCase> {};
+
+TEST_P(PunetGuard, QuadricWidthBeatsTheMcmWidthAndTheBilateral) {
+  const PunetCase pc = GetParam();
+  const std::string rel = std::string("punet-mc5k/") + pc.name + ".xyz";
+  if (!simfilter_test::has_data(rel)) {
+    if (simfilter_test::in_ci()) FAIL() << "missing data file " << rel;
+    GTEST_SKIP() << "data file " << rel << " not present";
+  }
+  std::ifstream in(simfilter_test::data_file(rel));
+  std::vector<double> clean, normal;
+  double v[6];
+  while (in >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5]) {
+    const double len = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5]);
+    clean.insert(clean.end(), v, v + 3);
+    for (int a = 3; a < 6; ++a) normal.push_back(v[a] / len);
+  }
+  const std::size_t n = clean.size() / 3;
+  ASSERT_GT(n, 1000u) << rel;
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  for (std::size_t i = 0; i < n; ++i)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], clean[3 * i + a]);
+      hi[a] = std::max(hi[a], clean[3 * i + a]);
+    }
+  double big_r = 0.0;  // bounding-sphere radius: farthest point from the box centre
+  for (std::size_t i = 0; i < n; ++i) {
+    double d2 = 0.0;
+    for (int a = 0; a < 3; ++a) {
+      const double c = clean[3 * i + a] - 0.5 * (lo[a] + hi[a]);
+      d2 += c * c;
+    }
+    big_r = std::max(big_r, std::sqrt(d2));
+  }
+  const std::uint32_t seed = kSeed + static_cast<std::uint32_t>(n);
+  SCOPED_TRACE(std::string(pc.name) + " 3 %, seed " + std::to_string(seed));
+  std::mt19937 g(seed);
+  std::vector<double> x(n), y(n), z(n);
+  const double sd = 0.03 * big_r;
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = clean[3 * i] + sd * gaussian(g);
+    y[i] = clean[3 * i + 1] + sd * gaussian(g);
+    z[i] = clean[3 * i + 2] + sd * gaussian(g);
+  }
+  const simfilter::PointCloud noisy = simfilter::make_cloud(x, y, z);
+  simfilter::DenoiseParams dp;
+  dp.backend = simfilter::Backend::Reference;
+  simfilter::PointCloud ours = noisy;
+  const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
+  ASSERT_FALSE(rep.mcm_steps.empty());
+  EXPECT_EQ(rep.mcm_steps[0], 0);  // MCM stopped: the bilateral base ran
+  // The width of before: one MCM step's displacement, median x 1.4826 x 2.
+  simfilter::PointCloud step = noisy;
+  simfilter::DenoiseParams sp = dp;
+  sp.radius = rep.radius;
+  sp.mcm_iterations = 1;
+  simfilter::smooth(step, sp);
+  std::vector<double> disp(n);
+  for (std::size_t i = 0; i < n; ++i)
+    disp[i] = std::hypot(step.absolute(i, 0) - x[i], step.absolute(i, 1) - y[i],
+                         step.absolute(i, 2) - z[i]);
+  std::nth_element(disp.begin(), disp.begin() + n / 2, disp.end());
+  simfilter::PointCloud before = noisy;
+  dp.radius = rep.radius;
+  dp.base_sigma_n = 2.0 * 1.4826 * disp[n / 2];
+  simfilter::denoise(before, dp);
+  double best_bil = 1e300;
+  for (int it : {2, 3}) {  // the bilateral at its better iteration count, as in the bench
+    simfilter::PointCloud bil = noisy;
+    simfilter::BilateralParams bp;
+    bp.radius = rep.radius;
+    bp.iterations = it;
+    bp.backend = simfilter::Backend::Reference;
+    simfilter::bilateral(bil, bp);
+    best_bil = std::min(best_bil, surface_rmse(bil, clean, normal));
+  }
+  const double a = surface_rmse(ours, clean, normal), b = surface_rmse(before, clean, normal);
+  const std::string msg = "noisy " + std::to_string(surface_rmse(noisy, clean, normal)) +
+                          ", denoise " + std::to_string(a) + " (width " +
+                          std::to_string(rep.base_sigma_n) + "), MCM width " + std::to_string(b) +
+                          " (" + std::to_string(dp.base_sigma_n) + "), bilateral " +
+                          std::to_string(best_bil) + ", noise " + std::to_string(sd);
+  std::printf("%s: %s\n", pc.name, msg.c_str());
+  EXPECT_LT(a, pc.max_default_ratio * best_bil) << msg;
+  EXPECT_LT(a, pc.max_gain_ratio * b) << msg;
+}
+
+INSTANTIATE_TEST_SUITE_P(Shapes, PunetGuard,
+                         // Measured by this test: star 0.728 / 0.883, eight 0.768 / 0.848,
+                         // duck 0.786 / 0.912; the bounds leave about 3 %.
+                         ::testing::Values(PunetCase{"star", 0.75, 0.91},
+                                           PunetCase{"eight", 0.79, 0.875},
+                                           PunetCase{"duck", 0.81, 0.94}),
+                         [](const ::testing::TestParamInfo<PunetCase>& i) {
+                           return std::string(i.param.name);
+                         });
 
 }  // namespace
