@@ -151,6 +151,22 @@ constexpr double kMaxSparseRatio = 0.3;    // default / bilateral (measured 0.23
 constexpr double kMaxDefaultRatio = 0.95;  // default / MCM without the stop (measured 0.938)
 constexpr double kMaxStopRatio = 0.85;     // MCM with the stop / without (measured 0.789)
 
+// The bilateral's error at its better iteration count (2 or 3), as the bench takes it.
+template <class Rmse>
+double best_bilateral(const simfilter::PointCloud& noisy, double radius, const Rmse& rmse) {
+  double best = 1e300;
+  for (int it : {2, 3}) {
+    simfilter::PointCloud bil = noisy;
+    simfilter::BilateralParams bp;
+    bp.radius = radius;
+    bp.iterations = it;
+    bp.backend = simfilter::Backend::Reference;
+    simfilter::bilateral(bil, bp);
+    best = std::min(best, rmse(bil));
+  }
+  return best;
+}
+
 TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {
   SCOPED_TRACE("seed " + std::to_string(kSeed) + ", " + std::to_string(kSparsePoints) + " points");
   std::mt19937 g(kSeed);
@@ -176,16 +192,7 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {
   dp.backend = simfilter::Backend::Reference;
   const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
   ASSERT_FALSE(rep.mcm_steps.empty());
-  double best_bil = 1e9;
-  for (int it : {2, 3}) {  // the bilateral at its better iteration count, as in the bench
-    simfilter::PointCloud bil = noisy;
-    simfilter::BilateralParams bp;
-    bp.radius = rep.radius;
-    bp.iterations = it;
-    bp.backend = simfilter::Backend::Reference;
-    simfilter::bilateral(bil, bp);
-    best_bil = std::min(best_bil, rmse(bil));
-  }
+  const double best_bil = best_bilateral(noisy, rep.radius, rmse);
   simfilter::PointCloud mcm = noisy, plain = noisy;  // MCM base with and without the stop
   dp.base = simfilter::SmoothBase::Mcm;
   const simfilter::DenoiseReport rm = simfilter::denoise(mcm, dp);
@@ -305,16 +312,9 @@ TEST_P(PunetGuard, QuadricWidthBeatsTheMcmWidthAndTheBilateral) {
   dp.radius = rep.radius;
   dp.base_sigma_n = 2.0 * 1.4826 * disp[n / 2];
   simfilter::denoise(before, dp);
-  double best_bil = 1e300;
-  for (int it : {2, 3}) {  // the bilateral at its better iteration count, as in the bench
-    simfilter::PointCloud bil = noisy;
-    simfilter::BilateralParams bp;
-    bp.radius = rep.radius;
-    bp.iterations = it;
-    bp.backend = simfilter::Backend::Reference;
-    simfilter::bilateral(bil, bp);
-    best_bil = std::min(best_bil, surface_rmse(bil, clean, normal));
-  }
+  const double best_bil = best_bilateral(noisy, rep.radius, [&](const simfilter::PointCloud& c) {
+    return surface_rmse(c, clean, normal);
+  });
   const double a = surface_rmse(ours, clean, normal), b = surface_rmse(before, clean, normal);
   const std::string msg = "noisy " + std::to_string(surface_rmse(noisy, clean, normal)) +
                           ", denoise " + std::to_string(a) + " (width " +
