@@ -130,8 +130,9 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
       ->capture_default_str();
   sub->add_option("--base", o.base,
                   "Smooth base: mcm (--mcm-iterations projection steps), bilateral "
-                  "(--base-iterations bilateral steps), or auto (mcm; bilateral in every pass "
-                  "when the first pass's MCM stops early)")
+                  "(--base-iterations bilateral steps; keeps walls thinner than the ball, "
+                  "which MCM pulls together, on sparse clouds), or auto (mcm; bilateral in "
+                  "every pass when the first pass's MCM stops early)")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "mcm", "bilateral"}));
   sub->add_option("--base-iterations", o.params.base_iterations, "Bilateral base: bilateral steps")
