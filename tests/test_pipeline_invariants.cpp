@@ -11,6 +11,7 @@
 #include <simfilter/error.hpp>
 #include <simfilter/io.hpp>
 #include <simfilter/octree.hpp>
+#include <utility>
 
 #include "support/test_support.hpp"
 
@@ -310,145 +311,117 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
     p.cell_scale = scale;
     EXPECT_THROW(denoise(c, p), UsageError) << "cell_scale " << scale;
   }
-  for (double last : {-0.1, std::nan("")}) {
-    p = reference_params();
-    p.sigma_scale_last = last;
-    EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_last " << last;
-  }
-  for (double scale : {-0.1, std::nan("")}) {
-    p = reference_params();
-    p.sigma_scale_bilateral = scale;
-    EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_bilateral " << scale;
-  }
-  for (double scale : {-0.1, std::nan("")}) {
-    p = reference_params();
-    p.sigma_scale_single = scale;
-    EXPECT_THROW(denoise(c, p), UsageError) << "sigma_scale_single " << scale;
-  }
-  for (double sn : {-1e-3, std::nan("")}) {
-    p = reference_params();
-    p.base_sigma_n = sn;
-    EXPECT_THROW(denoise(c, p), UsageError) << "base_sigma_n " << sn;
-  }
+  // The parameters where 0 means "automatic" or "fall back": negative or NaN is refused.
+  for (auto [field, name] :
+       {std::pair{&DenoiseParams::sigma_scale_last, "sigma_scale_last"},
+        std::pair{&DenoiseParams::sigma_scale_bilateral, "sigma_scale_bilateral"},
+        std::pair{&DenoiseParams::sigma_scale_single, "sigma_scale_single"},
+        std::pair{&DenoiseParams::base_sigma_n, "base_sigma_n"}})
+    for (double v : {-1e-3, -0.1, std::nan("")}) {
+      p = reference_params();
+      p.*field = v;
+      EXPECT_THROW(denoise(c, p), UsageError) << name << " " << v;
+    }
   EXPECT_THROW(similarity_to(c, c.size(), reference_params()), UsageError);
 }
 
-// Runs i and j of denoise_each: the same sigma and output, bit for bit.
-void expect_same_run(const std::vector<DenoiseReport>& rep, const std::vector<PointCloud>& out,
-                     std::size_t i, std::size_t j, std::uint64_t seed) {
-  EXPECT_EQ(rep[j].sigma, rep[i].sigma) << "seed " << seed;
-  EXPECT_EQ(out[j].x, out[i].x) << "seed " << seed;
-}
+// A noisy 3000-point cube (noise 0.01, fixed seed) and denoise runs of it, one per value of one
+// parameter, appended in order: their reports and outputs.
+struct Sweep {
+  std::uint64_t seed;
+  std::vector<double> x, y, z;
+  std::vector<DenoiseReport> rep;
+  std::vector<PointCloud> out;
 
-// Run j's automatic sigma is `ratio` x run i's (float32 rounding of the stored sigma), and its
-// output differs.
-void expect_sigma_ratio(const std::vector<DenoiseReport>& rep, const std::vector<PointCloud>& out,
-                        std::size_t i, std::size_t j, double ratio, std::uint64_t seed) {
-  ASSERT_GT(rep[i].sigma, 0.0) << "seed " << seed;
-  EXPECT_NEAR(rep[j].sigma / rep[i].sigma, ratio, 1e-6) << "seed " << seed;
-  EXPECT_NE(out[j].x, out[i].x) << "seed " << seed;
-}
-
-// One denoise run of the same cloud per value of one parameter: the reports and the outputs.
-void denoise_each(const std::vector<double>& x, const std::vector<double>& y,
-                  const std::vector<double>& z, DenoiseParams p,
-                  std::initializer_list<double> values, double DenoiseParams::*field,
-                  std::vector<DenoiseReport>& rep, std::vector<PointCloud>& out) {
-  for (double v : values) {
-    p.*field = v;
-    PointCloud c = make_cloud(x, y, z);
-    rep.push_back(denoise(c, p));
-    out.push_back(std::move(c));
+  explicit Sweep(std::uint64_t s) : seed(s) { noisy_cube(3000, 0.01, s, x, y, z); }
+  void run(DenoiseParams p, std::initializer_list<double> values, double DenoiseParams::*field) {
+    for (double v : values) {
+      p.*field = v;
+      PointCloud c = make_cloud(x, y, z);
+      rep.push_back(denoise(c, p));
+      out.push_back(std::move(c));
+    }
   }
-}
+  // Runs i and j: the same sigma and output, bit for bit.
+  void expect_same_run(std::size_t i, std::size_t j) const {
+    EXPECT_EQ(rep[j].sigma, rep[i].sigma) << "seed " << seed;
+    EXPECT_EQ(out[j].x, out[i].x) << "seed " << seed;
+  }
+  // Run j's automatic sigma is `ratio` x run i's (float32 rounding of the stored sigma), and
+  // its output differs.
+  void expect_sigma_ratio(std::size_t i, std::size_t j, double ratio) const {
+    ASSERT_GT(rep[i].sigma, 0.0) << "seed " << seed;
+    EXPECT_NEAR(rep[j].sigma / rep[i].sigma, ratio, 1e-6) << "seed " << seed;
+    EXPECT_NE(out[j].x, out[i].x) << "seed " << seed;
+  }
+};
 
 TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   // Two passes: the first pass is the same whatever sigma_scale_last is, so the last pass sees
   // the same cloud and its automatic sigma scales with sigma_scale_last / sigma_scale.
-  const std::uint64_t seed = 812;
-  std::vector<double> x, y, z;
-  noisy_cube(3000, 0.01, seed, x, y, z);
+  Sweep s(812);
   DenoiseParams p = reference_params();
   p.passes = 2;
   p.mcm_stop = 0.0;  // the sigma_scale_stopped branch is not under test here
   p.sigma_scale = 0.5;
-  std::vector<DenoiseReport> rep;
-  std::vector<PointCloud> out;
-  denoise_each(x, y, z, p, {0.0, 0.5, 0.25}, &DenoiseParams::sigma_scale_last, rep, out);
+  s.run(p, {0.0, 0.5, 0.25}, &DenoiseParams::sigma_scale_last);
   // 0 means sigma_scale: the same run, bit for bit. Half the factor, half the last pass's sigma.
-  expect_same_run(rep, out, 0, 1, seed);
-  expect_sigma_ratio(rep, out, 0, 2, 0.5, seed);
+  s.expect_same_run(0, 1);
+  s.expect_sigma_ratio(0, 2, 0.5);
   // One pass: the last-pass factor does not apply (the only pass sees the noisy input).
   p.passes = 1;
-  p.sigma_scale_last = 0.0;
-  PointCloud a = make_cloud(x, y, z);
-  const double s1 = denoise(a, p).sigma;
-  p.sigma_scale_last = 0.25;
-  PointCloud b = make_cloud(x, y, z);
-  EXPECT_EQ(denoise(b, p).sigma, s1) << "seed " << seed;
-  EXPECT_EQ(b.x, a.x) << "seed " << seed;
+  s.run(p, {0.0, 0.25}, &DenoiseParams::sigma_scale_last);
+  s.expect_same_run(3, 4);
 }
 
 TEST(PipelineInvariants, SigmaScaleBilateralSetsOnlyTheBilateralBasePassSigma) {
   // One pass, so the last-pass factor does not apply (nor, at 0, the one-pass factor). On the
   // bilateral base the automatic sigma scales with sigma_scale_bilateral (0 = sigma_scale); on
   // the MCM base it does not move.
-  const std::uint64_t seed = 813;
-  std::vector<double> x, y, z;
-  noisy_cube(3000, 0.01, seed, x, y, z);
   DenoiseParams p = reference_params();
   p.sigma_scale = 0.5;
   p.sigma_scale_single = 0.0;
   for (SmoothBase base : {SmoothBase::Bilateral, SmoothBase::Mcm}) {
     p.base = base;
-    std::vector<DenoiseReport> rep;
-    std::vector<PointCloud> out;
-    denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_bilateral, rep, out);
+    Sweep s(813);
+    s.run(p, {0.0, 0.25}, &DenoiseParams::sigma_scale_bilateral);
     SCOPED_TRACE(base == SmoothBase::Bilateral ? "bilateral base" : "MCM base");
     if (base == SmoothBase::Bilateral)
-      expect_sigma_ratio(rep, out, 0, 1, 0.5, seed);  // half the factor, half the sigma
+      s.expect_sigma_ratio(0, 1, 0.5);  // half the factor, half the sigma
     else
-      expect_same_run(rep, out, 0, 1, seed);
+      s.expect_same_run(0, 1);
   }
 }
 
 TEST(PipelineInvariants, SigmaScaleSingleSetsOnlyAOnePassRunsSigma) {
   // One pass: the automatic sigma scales with sigma_scale_single (0 = sigma_scale). Two
   // passes: it does not apply at all, bit for bit.
-  const std::uint64_t seed = 815;
-  std::vector<double> x, y, z;
-  noisy_cube(3000, 0.01, seed, x, y, z);
+  Sweep s(815);
   DenoiseParams p = reference_params();
   p.mcm_stop = 0.0;  // the sigma_scale_stopped branch is not under test here
   p.sigma_scale = 0.5;
-  std::vector<DenoiseReport> rep;
-  std::vector<PointCloud> out;
-  denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single, rep, out);
-  expect_sigma_ratio(rep, out, 0, 1, 0.5, seed);
+  s.run(p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single);
+  s.expect_sigma_ratio(0, 1, 0.5);
   p.passes = 2;
-  denoise_each(x, y, z, p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single, rep, out);
-  expect_same_run(rep, out, 2, 3, seed);
+  s.run(p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single);
+  s.expect_same_run(2, 3);
 }
 
 TEST(PipelineInvariants, GivenBaseSigmaNReplacesTheEstimate) {
   // A given bilateral-base width is used as it is: the estimate's factor no longer matters, and
   // a different width gives a different base.
-  const std::uint64_t seed = 814;
-  std::vector<double> x, y, z;
-  noisy_cube(3000, 0.01, seed, x, y, z);
+  Sweep s(814);
   DenoiseParams p = reference_params();
   p.base = SmoothBase::Bilateral;
   p.base_sigma_n = 0.02;
-  std::vector<DenoiseReport> rep;
-  std::vector<PointCloud> out;
-  denoise_each(x, y, z, p, {1.0, 3.0}, &DenoiseParams::base_sigma_n_scale, rep, out);
-  EXPECT_EQ(out[1].x, out[0].x) << "seed " << seed;
-  EXPECT_EQ(out[1].z, out[0].z) << "seed " << seed;
-  denoise_each(x, y, z, p, {0.01}, &DenoiseParams::base_sigma_n, rep, out);
-  EXPECT_NE(out[2].x, out[0].x) << "seed " << seed;
+  s.run(p, {1.0, 3.0}, &DenoiseParams::base_sigma_n_scale);
+  s.expect_same_run(0, 1);
+  EXPECT_EQ(s.out[1].z, s.out[0].z) << "seed " << s.seed;
+  s.run(p, {0.01}, &DenoiseParams::base_sigma_n);
+  EXPECT_NE(s.out[2].x, s.out[0].x) << "seed " << s.seed;
   // 0 = the estimate, which is not 0.02 here.
-  denoise_each(x, y, z, p, {0.0}, &DenoiseParams::base_sigma_n, rep, out);
-  EXPECT_NE(out[3].x, out[0].x) << "seed " << seed;
+  s.run(p, {0.0}, &DenoiseParams::base_sigma_n);
+  EXPECT_NE(s.out[3].x, s.out[0].x) << "seed " << s.seed;
 }
 
 TEST(PipelineInvariants, CellScaleSetsTheOctreeEdgeNotTheBalls) {
