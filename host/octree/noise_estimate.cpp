@@ -4,6 +4,7 @@
 #include <cmath>
 #include <simfilter/octree.hpp>
 
+#include "common/median.hpp"
 #include "common/sf_morton.h"
 
 namespace simfilter {
@@ -23,13 +24,6 @@ constexpr double kPlaneTable[][2] = {{0.0, 0.0},       {0.0324, 0.0313}, {0.0648
                                      {0.1278, 0.1219}, {0.2439, 0.2173}, {0.3465, 0.2754},
                                      {0.4342, 0.3028}, {0.5137, 0.3164}, {0.6193, 0.3298},
                                      {0.7206, 0.3381}, {0.8427, 0.3424}};
-
-double median_of(std::vector<double>& v) {
-  if (v.empty()) return 0.0;
-  const std::size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
-  return v[m];
-}
 
 double through_table(double reading) {
   constexpr std::size_t rows = sizeof(kPlaneTable) / sizeof(kPlaneTable[0]);
@@ -98,9 +92,9 @@ double estimate_noise(const Octree& tree, float radius) {
     const double ss = (uvh.col(0) - a * coef).squaredNorm();
     residual.push_back(reach * std::sqrt(ss / (kFitNeighbors - 6)));  // dof left: 16 - 6
   }
-  const double spacing = median_of(rho);
+  const double spacing = median(rho);
   if (!(spacing > 0.0)) return 0.0;
-  return through_table(median_of(residual) / spacing) * spacing;
+  return through_table(median(residual) / spacing) * spacing;
 }
 
 }  // namespace simfilter

@@ -12,6 +12,7 @@
 #include <type_traits>
 #include <utility>
 
+#include "common/median.hpp"
 #include "common/sf_morton.h"
 #include "pipeline/stages.hpp"
 
@@ -106,18 +107,6 @@ float choose_radius(const ValidPoints& v, double radius, int neighbors) {
   if (!(r > 0.f) || !std::isfinite(r))
     throw ComputeError("cannot estimate the radius: the points are (nearly) all identical");
   return r;
-}
-
-double median(std::vector<float>& values) {
-  if (values.empty()) return 0.0;
-  const std::size_t mid = (values.size() - 1) / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  double m = values[mid];
-  if (values.size() % 2 == 0) {
-    const float hi = *std::min_element(values.begin() + mid + 1, values.end());
-    m = 0.5 * (m + hi);
-  }
-  return m;
 }
 
 // Build the octree over (x, y, z) = the given buffers and permute every buffer into its sorted
