@@ -19,7 +19,7 @@ ratio of each estimate to the true noise's standard deviation:
            16 or 30 nearest neighbours, divided by the degrees of freedom left; median over the
            points
   library  the bilateral base's estimate in the library (quad16 read through the plane's
-           table; the `base_sigma_n` the CLI reports with --base-sigma-n-scale 1)
+           table; the `noise` of `simfilter info`, at the k = 30 radius as the filter's)
 and the ratio of the first to the last (mcm / library: above 1 where one MCM step moves the
 points more than the noise), and, last, each estimate's spread over the cells (largest ratio
 over smallest). An estimate that the bilateral base could use without a per-cloud scale would
@@ -87,12 +87,10 @@ def plane_table():
     return 0
 
 
-def library_estimate(case, tmp):
-    out = os.path.join(tmp, "out.xyz")
-    res = subprocess.run([CLI, "denoise", case.paths["xyz"], "-o", out, "--json", "--base",
-                          "bilateral", "--passes", "1", "--base-sigma-n-scale", "1"],
-                         check=True, capture_output=True, text=True)
-    return float(json.loads(res.stdout)["base_sigma_n"])
+def library_estimate(case):
+    res = subprocess.run([CLI, "--json", "info", case.paths["xyz"]], check=True,
+                         capture_output=True, text=True)
+    return float(json.loads(res.stdout)["noise"])
 
 
 def cases(which, tmp):
@@ -121,7 +119,7 @@ def main():
             m = H.mcm_noise_estimate(CLI, case)
             est = [m, H.corrected_mcm_noise(m, case.radius)]
             est += [fit_residual(case.noisy, k, quad) for k in (16, 30) for quad in (False, True)]
-            est.append(library_estimate(case, tmp))
+            est.append(library_estimate(case))
             r = np.array(est) / case.noise_std
             rows.append(r)
             print(f"{case.name:24s} " + " ".join(f"{x:8.2f}" for x in r) + f"  {r[0] / r[-1]:8.3f}",
