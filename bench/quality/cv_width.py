@@ -1,0 +1,136 @@
+#!/usr/bin/python3
+# cv_width.py: can a held-out half of the cloud choose the smooth base and its width?
+"""Usage (from the repository root, after building build/simfilter):
+  /usr/bin/python3 bench/quality/cv_width.py [SHAPE ...]   (default: all 20 PU-Net shapes)
+
+For each PU-Net 5k cell (noise 1 / 2 / 3 % of the bounding-sphere radius) the candidates are
+the MCM base and the bilateral base at f x the library's noise estimate (`simfilter info`), f in
+FACTORS. The cloud is split at random (seed 1) into halves A and B. Each candidate denoises the
+whole cloud (its true RMSE against the clean shape, over the best `bilateral` of
+punet-defaults, is what a choice would give) and A alone at the whole cloud's automatic
+radius. A loss then scores A's output against the noisy B, which A never saw:
+  near   B's points against the tangent plane of their nearest output point
+  tang   the same, with the nearest point chosen by tangential distance among the 8 nearest
+  bfit   each output point against a quadric fitted to its 24 nearest points of B
+  A-true A's output against the clean shape (needs the ground truth: the best a loss could do)
+Per cell it prints each candidate's true ratio, which candidate each loss picks, and the
+default's ratio; at the end, per loss: cells won (ratio < 1), geometric mean, worst cell."""
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+import harness as H
+
+CLI = os.path.join(H.REPO, "build", "simfilter")
+FACTORS = (0.5, 0.7, 1.0, 1.4, 2.0, 2.8)
+LOSSES = ("near", "tang", "bfit", "A-true")
+
+
+def denoise(inp, out, args):
+    res = subprocess.run([CLI, "--json", "denoise", inp, "-o", out, "--threads", "2"] + args,
+                         check=True, capture_output=True, text=True)
+    return H.read_xyz(out), json.loads(res.stdout)
+
+
+def pca_normals(pts, k=8):
+    _, idx = cKDTree(pts).query(pts, k)
+    x = pts[idx] - pts[idx].mean(1)[:, None]
+    return np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))[1][:, :, 0]
+
+
+def loss_near(b, out):
+    _, j = cKDTree(out).query(b)
+    h = np.einsum("ni,ni->n", b - out[j], pca_normals(out)[j])
+    return float(np.mean(h * h))
+
+
+def loss_tang(b, out, k=8):
+    _, cand = cKDTree(out).query(b, k)
+    d = b[:, None] - out[cand]
+    n = pca_normals(out)[cand]
+    h = np.einsum("nki,nki->nk", d, n)
+    j = np.argmin(np.einsum("nki,nki->nk", d, d) - h * h, 1)
+    hh = h[np.arange(len(b)), j]
+    return float(np.mean(hh * hh))
+
+
+def loss_bfit(b, out, k=24):
+    _, idx = cKDTree(b).query(out, k)
+    q = b[idx]
+    x = q - q.mean(1)[:, None]
+    vec = np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))[1]
+    d = q - out[:, None]
+    u, v, h = (np.einsum("nki,ni->nk", d, vec[:, :, c]) for c in (2, 1, 0))
+    a = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], -1)
+    coef = np.linalg.solve(np.einsum("nki,nkj->nij", a, a) + 1e-12 * np.eye(6),
+                           np.einsum("nki,nk->ni", a, h))
+    return float(np.mean(coef[:, 0] ** 2))  # the fit's height under the output point
+
+
+def best_bilateral():
+    best = {}
+    with open(os.path.join(H.HERE, "results.csv"), newline="") as f:
+        for r in csv.DictReader(f):
+            if r["exp"] == "punet-defaults" and r["filter"] == "bilateral":
+                best[r["case"]] = min(best.get(r["case"], np.inf), float(r["surf"]))
+    return best
+
+
+def main():
+    folder = os.path.join(H.DATA, "punet-mc5k")
+    names = sys.argv[1:] or sorted(f[:-4] for f in os.listdir(folder) if f.endswith(".xyz"))
+    bil = best_bilateral()
+    picks = {k: [] for k in LOSSES + ("default", "oracle")}
+    labels = ["mcm"] + [f"b{f:g}" for f in FACTORS]
+    print("cell               true ratio per candidate: " + " ".join(f"{x:>6s}" for x in labels))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = os.path.join(tmp, "out.xyz")
+        half = os.path.join(tmp, "a.xyz")
+        for name in names:
+            for nf in (0.01, 0.02, 0.03):
+                case = H.real_case(f"punet-mc5k/{name}.xyz", nf, tmp)
+                ref = bil[case.name]
+                info = subprocess.run([CLI, "--json", "info", case.paths["xyz"]], check=True,
+                                      capture_output=True, text=True)
+                est = float(json.loads(info.stdout)["noise"])
+                pts, rep = denoise(case.paths["xyz"], out, [])
+                default = case.metrics(pts)["surf"] / ref
+                perm = np.random.default_rng(1).permutation(len(case.noisy))
+                ia, ib = perm[: len(perm) // 2], perm[len(perm) // 2:]
+                H.write_xyz(half, case.noisy[ia])
+                b = case.noisy[ib]
+                radius = ["--radius", repr(rep["radius"])]
+                cands = [["--base", "mcm"]] + [["--base", "bilateral", "--base-sigma-n",
+                                                 repr(f * est)] for f in FACTORS]
+                true, loss = [], {k: [] for k in LOSSES}
+                for args in cands:
+                    true.append(case.metrics(denoise(case.paths["xyz"], out, args)[0])["surf"] / ref)
+                    a_out = denoise(half, out, args + radius)[0]
+                    loss["near"].append(loss_near(b, a_out))
+                    loss["tang"].append(loss_tang(b, a_out))
+                    loss["bfit"].append(loss_bfit(b, a_out))
+                    loss["A-true"].append(float(np.sqrt(np.mean(case.distance(a_out) ** 2))))
+                chosen = {k: int(np.argmin(v)) for k, v in loss.items()}
+                for k, i in chosen.items():
+                    picks[k].append(true[i])
+                picks["default"].append(default)
+                picks["oracle"].append(min(true))
+                print(f"{case.name:18s} " + " ".join(f"{t:6.3f}" for t in true) + " | picks: " +
+                      " ".join(f"{k} {labels[i]}" for k, i in chosen.items()) +
+                      f" | default {default:.3f}", flush=True)
+    print("choice     cells won  geo-mean  worst")
+    for k, v in picks.items():
+        v = np.array(v)
+        print(f"{k:10s} {int((v < 1).sum()):3d}/{len(v):<3d}    {np.exp(np.log(v).mean()):.3f}  "
+              f"{v.max():.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
