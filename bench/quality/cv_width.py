@@ -1,20 +1,24 @@
 #!/usr/bin/python3
-# cv_width.py: can a held-out half of the cloud choose the smooth base and its width?
+# cv_width.py: can a held-out part of the cloud choose the smooth base and its width?
 """Usage (from the repository root, after building build/simfilter):
-  /usr/bin/python3 bench/quality/cv_width.py [SHAPE ...]   (default: all 20 PU-Net shapes)
+  /usr/bin/python3 bench/quality/cv_width.py [--holdout F] [--repeats R] [SHAPE ...]
+                                                          (default: all 20 PU-Net shapes)
 
 For each PU-Net 5k cell (noise 1 / 2 / 3 % of the bounding-sphere radius) the candidates are
 the MCM base and the bilateral base at f x the library's noise estimate (`simfilter info`), f in
-FACTORS. The cloud is split at random (seed 1) into halves A and B. Each candidate denoises the
-whole cloud (its true RMSE against the clean shape, over the best `bilateral` of
-punet-defaults, is what a choice would give) and A alone at the whole cloud's automatic
-radius. A loss then scores A's output against the noisy B, which A never saw:
+FACTORS. The cloud is split at random (seed 1) into A and B (A keeps the input order). Each
+candidate denoises the whole cloud (its true RMSE against the clean shape, over the best
+`bilateral` of punet-defaults, is what a choice would give) and A alone at the whole cloud's
+automatic radius. With --holdout F, B is that fraction of the points (default 0.5, the halves); with
+--repeats R, R disjoint B's are held out in turn (F = 0.25, R = 4: every point once) and the
+losses summed. A loss then scores A's output against the noisy B, which A never saw:
   near   B's points against the tangent plane of their nearest output point
   tang   the same, with the nearest point chosen by tangential distance among the 8 nearest
   bfit   each output point against a quadric fitted to its 24 nearest points of B
   A-true A's output against the clean shape (needs the ground truth: the best a loss could do)
 Per cell it prints each candidate's true ratio, which candidate each loss picks, and the
 default's ratio; at the end, per loss: cells won (ratio < 1), geometric mean, worst cell."""
+import argparse
 import csv
 import json
 import os
@@ -83,15 +87,22 @@ def best_bilateral():
 
 
 def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--holdout", type=float, default=0.5)
+    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("shapes", nargs="*")
+    opt = ap.parse_args()
+    if not (0 < opt.holdout < 1) or opt.repeats < 1 or opt.holdout * opt.repeats > 1:
+        ap.error("need 0 < holdout < 1, repeats >= 1, holdout x repeats <= 1")
     folder = os.path.join(H.DATA, "punet-mc5k")
-    names = sys.argv[1:] or sorted(f[:-4] for f in os.listdir(folder) if f.endswith(".xyz"))
+    names = opt.shapes or sorted(f[:-4] for f in os.listdir(folder) if f.endswith(".xyz"))
     bil = best_bilateral()
     picks = {k: [] for k in LOSSES + ("default", "oracle")}
     labels = ["mcm"] + [f"b{f:g}" for f in FACTORS]
     print("cell               true ratio per candidate: " + " ".join(f"{x:>6s}" for x in labels))
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "out.xyz")
-        half = os.path.join(tmp, "a.xyz")
+        part = os.path.join(tmp, "a.xyz")
         for name in names:
             for nf in (0.01, 0.02, 0.03):
                 case = H.real_case(f"punet-mc5k/{name}.xyz", nf, tmp)
@@ -101,21 +112,31 @@ def main():
                 est = float(json.loads(info.stdout)["noise"])
                 pts, rep = denoise(case.paths["xyz"], out, [])
                 default = case.metrics(pts)["surf"] / ref
-                perm = np.random.default_rng(1).permutation(len(case.noisy))
-                ia, ib = perm[: len(perm) // 2], perm[len(perm) // 2:]
-                H.write_xyz(half, case.noisy[ia])
-                b = case.noisy[ib]
+                n = len(case.noisy)
+                perm = np.random.default_rng(1).permutation(n)
+                m = n - n // 2 if opt.holdout == 0.5 else int(round(opt.holdout * n))
+                # holdout 0.5, one repeat: B = the second half of the permutation
+                folds = [perm[n - m:]] if opt.repeats == 1 else \
+                    [perm[r * m:(r + 1) * m] for r in range(opt.repeats)]
                 radius = ["--radius", repr(rep["radius"])]
                 cands = [["--base", "mcm"]] + [["--base", "bilateral", "--base-sigma-n",
                                                  repr(f * est)] for f in FACTORS]
                 true, loss = [], {k: [] for k in LOSSES}
                 for args in cands:
                     true.append(case.metrics(denoise(case.paths["xyz"], out, args)[0])["surf"] / ref)
-                    a_out = denoise(half, out, args + radius)[0]
-                    loss["near"].append(loss_near(b, a_out))
-                    loss["tang"].append(loss_tang(b, a_out))
-                    loss["bfit"].append(loss_bfit(b, a_out))
-                    loss["A-true"].append(float(np.sqrt(np.mean(case.distance(a_out) ** 2))))
+                    score = dict.fromkeys(LOSSES, 0.0)
+                    for ib in folds:
+                        keep = np.ones(n, bool)
+                        keep[ib] = False
+                        H.write_xyz(part, case.noisy[keep])
+                        a_out = denoise(part, out, args + radius)[0]
+                        b = case.noisy[ib]
+                        score["near"] += loss_near(b, a_out)
+                        score["tang"] += loss_tang(b, a_out)
+                        score["bfit"] += loss_bfit(b, a_out)
+                        score["A-true"] += float(np.mean(case.distance(a_out) ** 2))
+                    for k in LOSSES:
+                        loss[k].append(score[k])
                 chosen = {k: int(np.argmin(v)) for k, v in loss.items()}
                 for k, i in chosen.items():
                     picks[k].append(true[i])
