@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 # cv_width.py: can a held-out part of the cloud choose the smooth base and its width?
 """Usage (from the repository root, after building build/simfilter):
-  /usr/bin/python3 bench/quality/cv_width.py [--holdout F] [--repeats R] [SHAPE ...]
-                                                          (default: all 20 PU-Net shapes)
+  /usr/bin/python3 bench/quality/cv_width.py [--holdout F] [--repeats R] [--mode-width W]
+                                             [SHAPE ...]   (default: all 20 PU-Net shapes)
 
 For each PU-Net 5k cell (noise 1 / 2 / 3 % of the bounding-sphere radius) the candidates are
 the MCM base and the bilateral base at f x the library's noise estimate (`simfilter info`), f in
@@ -15,6 +15,10 @@ losses summed. A loss then scores A's output against the noisy B, which A never 
   near   B's points against the tangent plane of their nearest output point
   tang   the same, with the nearest point chosen by tangential distance among the 8 nearest
   bfit   each output point against a quadric fitted to its 24 nearest points of B
+  mode   each output point against a quadric over its 40 nearest points of B, in the output's
+         own frame, refitted with Gaussian weights on the residual (--mode-width x the noise
+         estimate, default 0.25) from the output point's height: it settles on B's nearest
+         sheet instead of averaging two
   A-true A's output against the clean shape (needs the ground truth: the best a loss could do)
 Per cell it prints each candidate's true ratio, which candidate each loss picks, and the
 default's ratio; at the end, per loss: cells won (ratio < 1), geometric mean, worst cell."""
@@ -33,7 +37,7 @@ import harness as H
 
 CLI = os.path.join(H.REPO, "build", "simfilter")
 FACTORS = (0.5, 0.7, 1.0, 1.4, 2.0, 2.8)
-LOSSES = ("near", "tang", "bfit", "A-true")
+LOSSES = ("near", "tang", "bfit", "mode", "A-true")
 
 
 def denoise(inp, out, args):
@@ -77,6 +81,29 @@ def loss_bfit(b, out, k=24):
     return float(np.mean(coef[:, 0] ** 2))  # the fit's height under the output point
 
 
+def loss_mode(b, out, width, k=40, iters=8):
+    """Each output point against the nearest sheet of B under it: a quadric over its k nearest
+    points of B, in the output's own frame (independent of B's noise), refitted with Gaussian
+    weights on the residual (width) from the output point's height, so that it settles on the
+    nearest sheet instead of averaging two."""
+    nrm = pca_normals(out)
+    _, idx = cKDTree(b).query(out, k)
+    d = b[idx] - out[:, None]
+    t1 = np.cross(nrm, np.where(np.abs(nrm[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    t2 = np.cross(nrm, t1)
+    u, v, h = (np.einsum("nki,ni->nk", d, a) for a in (t1, t2, nrm))
+    a = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], -1)
+    coef = np.zeros((len(out), 6))
+    for _ in range(iters):
+        res = h - np.einsum("nki,ni->nk", a, coef)
+        w = np.exp(-0.5 * (res / width) ** 2) + 1e-12
+        aw = a * w[..., None]
+        coef = np.linalg.solve(np.einsum("nki,nkj->nij", aw, a) + 1e-9 * np.eye(6),
+                               np.einsum("nki,nk->ni", aw, h))
+    return float(np.mean(coef[:, 0] ** 2))
+
+
 def best_bilateral():
     best = {}
     with open(os.path.join(H.HERE, "results.csv"), newline="") as f:
@@ -90,6 +117,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--holdout", type=float, default=0.5)
     ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--mode-width", type=float, default=0.25)
     ap.add_argument("shapes", nargs="*")
     opt = ap.parse_args()
     if not (0 < opt.holdout < 1) or opt.repeats < 1 or opt.holdout * opt.repeats > 1:
@@ -134,6 +162,7 @@ def main():
                         score["near"] += loss_near(b, a_out)
                         score["tang"] += loss_tang(b, a_out)
                         score["bfit"] += loss_bfit(b, a_out)
+                        score["mode"] += loss_mode(b, a_out, opt.mode_width * est)
                         score["A-true"] += float(np.mean(case.distance(a_out) ** 2))
                     for k in LOSSES:
                         loss[k].append(score[k])
