@@ -2,7 +2,8 @@
 # cv_width.py: can a held-out part of the cloud choose the smooth base and its width?
 """Usage (from the repository root, after building build/simfilter):
   /usr/bin/python3 bench/quality/cv_width.py [--holdout F] [--repeats R] [--mode-width W]
-                                             [SHAPE ...]   (default: all 20 PU-Net shapes)
+                                             [--mode-k K] [SHAPE ...]
+                                             (default: all 20 PU-Net shapes)
 
 For each PU-Net 5k cell (noise 1 / 2 / 3 % of the bounding-sphere radius) the candidates are
 the MCM base and the bilateral base at f x the library's noise estimate (`simfilter info`), f in
@@ -15,10 +16,10 @@ losses summed. A loss then scores A's output against the noisy B, which A never 
   near   B's points against the tangent plane of their nearest output point
   tang   the same, with the nearest point chosen by tangential distance among the 8 nearest
   bfit   each output point against a quadric fitted to its 24 nearest points of B
-  mode   each output point against a quadric over its 40 nearest points of B, in the output's
-         own frame, refitted with Gaussian weights on the residual (--mode-width x the noise
-         estimate, default 0.25) from the output point's height: it settles on B's nearest
-         sheet instead of averaging two
+  mode   each output point against a quadric over its nearest points of B (--mode-k, 40), in
+         the output's own frame, refitted with Gaussian weights on the residual (--mode-width
+         x the noise estimate, 0.25) from the output point's height: it settles on B's
+         nearest sheet instead of averaging two
   A-true A's output against the clean shape (needs the ground truth: the best a loss could do)
 Per cell it prints each candidate's true ratio, which candidate each loss picks, and the
 default's ratio; at the end, per loss: cells won (ratio < 1), geometric mean, worst cell."""
@@ -81,7 +82,7 @@ def loss_bfit(b, out, k=24):
     return float(np.mean(coef[:, 0] ** 2))  # the fit's height under the output point
 
 
-def loss_mode(b, out, width, k=40, iters=8):
+def loss_mode(b, out, width, k, iters=8):
     """Each output point against the nearest sheet of B under it: a quadric over its k nearest
     points of B, in the output's own frame (independent of B's noise), refitted with Gaussian
     weights on the residual (width) from the output point's height, so that it settles on the
@@ -118,6 +119,7 @@ def main():
     ap.add_argument("--holdout", type=float, default=0.5)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--mode-width", type=float, default=0.25)
+    ap.add_argument("--mode-k", type=int, default=40)
     ap.add_argument("shapes", nargs="*")
     opt = ap.parse_args()
     if not (0 < opt.holdout < 1) or opt.repeats < 1 or opt.holdout * opt.repeats > 1:
@@ -151,7 +153,8 @@ def main():
                                                  repr(f * est)] for f in FACTORS]
                 true, loss = [], {k: [] for k in LOSSES}
                 for args in cands:
-                    true.append(case.metrics(denoise(case.paths["xyz"], out, args)[0])["surf"] / ref)
+                    whole = denoise(case.paths["xyz"], out, args)[0]
+                    true.append(case.metrics(whole)["surf"] / ref)
                     score = dict.fromkeys(LOSSES, 0.0)
                     for ib in folds:
                         keep = np.ones(n, bool)
@@ -162,7 +165,7 @@ def main():
                         score["near"] += loss_near(b, a_out)
                         score["tang"] += loss_tang(b, a_out)
                         score["bfit"] += loss_bfit(b, a_out)
-                        score["mode"] += loss_mode(b, a_out, opt.mode_width * est)
+                        score["mode"] += loss_mode(b, a_out, opt.mode_width * est, opt.mode_k)
                         score["A-true"] += float(np.mean(case.distance(a_out) ** 2))
                     for k in LOSSES:
                         loss[k].append(score[k])
