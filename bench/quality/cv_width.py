@@ -71,14 +71,7 @@ def loss_tang(b, out, k=8):
 
 def loss_bfit(b, out, k=24):
     _, idx = cKDTree(b).query(out, k)
-    q = b[idx]
-    x = q - q.mean(1)[:, None]
-    vec = np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))[1]
-    d = q - out[:, None]
-    u, v, h = (np.einsum("nki,ni->nk", d, vec[:, :, c]) for c in (2, 1, 0))
-    a = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], -1)
-    coef = np.linalg.solve(np.einsum("nki,nkj->nij", a, a) + 1e-12 * np.eye(6),
-                           np.einsum("nki,nk->ni", a, h))
+    coef, _ = H.height_fit(b[idx], out)
     return float(np.mean(coef[:, 0] ** 2))  # the fit's height under the output point
 
 
@@ -94,7 +87,7 @@ def loss_mode(b, out, width, k, iters=8):
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     t2 = np.cross(nrm, t1)
     u, v, h = (np.einsum("nki,ni->nk", d, a) for a in (t1, t2, nrm))
-    a = np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], -1)
+    a = H.quadric_design(u, v)
     coef = np.zeros((len(out), 6))
     for _ in range(iters):
         res = h - np.einsum("nki,ni->nk", a, coef)

@@ -252,6 +252,25 @@ def mcm_noise_estimate(cli, case):
     return est
 
 
+def quadric_design(u, v, quadric=True):
+    """Columns of a height fit over tangent coordinates u, v: 1, u, v (and u^2, uv, v^2)."""
+    return np.stack([np.ones_like(u), u, v] + ([u * u, u * v, v * v] if quadric else []), -1)
+
+
+def height_fit(q, centre, quadric=True):
+    """Least-squares height field over each neighbourhood's PCA frame: q (n, k, 3) the
+    neighbourhoods, centre (n, 3) the point each is relative to. Returns the coefficients
+    (n, 3 or 6; column 0 is the height under the centre) and the residuals (n, k)."""
+    x = q - q.mean(1)[:, None]
+    vec = np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))[1]  # normal first, then t2, t1
+    d = q - centre[:, None]
+    u, v, h = (np.einsum("nki,ni->nk", d, vec[:, :, c]) for c in (2, 1, 0))
+    a = quadric_design(u, v, quadric)
+    coef = np.linalg.solve(np.einsum("nki,nkj->nij", a, a) + 1e-12 * np.eye(a.shape[-1]),
+                           np.einsum("nki,nk->ni", a, h))
+    return coef, h - np.einsum("nki,ni->nk", a, coef)
+
+
 def run_one_mcm_step(cli, inp, out, radius=None):
     """`simfilter smooth --mcm-iterations 1` (the automatic radius unless one is given)."""
     cmd = [cli, "smooth", inp, "-o", out, "--mcm-iterations", "1", "--backend", "auto"]

@@ -58,18 +58,8 @@ CLI = os.path.join(H.REPO, "build", "simfilter")
 def fit_residual(pts, k, quadric):
     """Median over points of the dof-corrected RMS residual of a local height fit."""
     _, idx = cKDTree(pts).query(pts, k)
-    q = pts[idx]
-    x = q - q.mean(1)[:, None]
-    _, vec = np.linalg.eigh(np.einsum("nki,nkj->nij", x, x))
-    n, t1, t2 = vec[:, :, 0], vec[:, :, 2], vec[:, :, 1]
-    d = q - pts[:, None]
-    u, v, h = (np.einsum("nki,ni->nk", d, a) for a in (t1, t2, n))
-    cols = [np.ones_like(u), u, v] + ([u * u, u * v, v * v] if quadric else [])
-    a = np.stack(cols, -1)
-    coef = np.linalg.solve(np.einsum("nki,nkj->nij", a, a) + 1e-12 * np.eye(len(cols)),
-                           np.einsum("nki,nk->ni", a, h))
-    res = h - np.einsum("nki,ni->nk", a, coef)
-    return float(np.median(np.sqrt((res ** 2).sum(1) / (k - len(cols)))))
+    _, res = H.height_fit(pts[idx], pts, quadric)
+    return float(np.median(np.sqrt((res ** 2).sum(1) / (k - (6 if quadric else 3)))))
 
 
 def plane_table():
