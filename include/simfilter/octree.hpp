@@ -115,8 +115,9 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
 /// fixed-stride sample of at most 20,000 points), read through a noisy plane's table so that
 /// noise comparable to the spacing reads true (within 0.93-1.06 on the bench's 100k shapes at
 /// 0.1-1 % noise; parts thinner than the spacing read high). What the bilateral smooth base's
-/// automatic width is scaled from. `radius`: where the neighbour search starts (widened until
-/// it holds 16 points). 0 for fewer than 16 points. Deterministic.
+/// automatic width is scaled from. `radius`: where the neighbour search starts (widened twice
+/// at most, to 4 x; a point with fewer than 16 within that is left out). 0 for fewer than 16
+/// points. Deterministic.
 double estimate_noise(const Octree& tree, float radius);
 
 /// Mean nearest-neighbour spacing of a fixed-seed sample (for `simfilter info`).
