@@ -20,9 +20,12 @@ losses summed. A loss then scores A's output against the noisy B, which A never 
          the output's own frame, refitted with Gaussian weights on the residual (--mode-width
          x the noise estimate, 0.25) from the output point's height: it settles on B's
          nearest sheet instead of averaging two
+  oquad  B's points against a quadric fitted to their 10 nearest output points (the output's
+         own surface at b: the height under b of the fit, in the fit's PCA frame)
   A-true A's output against the clean shape (needs the ground truth: the best a loss could do)
 Per cell it prints each candidate's true ratio, which candidate each loss picks, and the
-default's ratio; at the end, per loss: cells won (ratio < 1), geometric mean, worst cell."""
+default's ratio; at the end, per loss: cells won (ratio < 1), geometric mean, worst cell, over
+all cells and then per noise level."""
 import argparse
 import csv
 import json
@@ -38,7 +41,7 @@ import harness as H
 
 CLI = os.path.join(H.REPO, "build", "simfilter")
 FACTORS = (0.5, 0.7, 1.0, 1.4, 2.0, 2.8)
-LOSSES = ("near", "tang", "bfit", "mode", "A-true")
+LOSSES = ("near", "tang", "bfit", "mode", "oquad", "A-true")
 
 
 def denoise(inp, out, args):
@@ -98,6 +101,12 @@ def loss_mode(b, out, width, k, iters=8):
     return float(np.mean(coef[:, 0] ** 2))
 
 
+def loss_oquad(b, out, k=10):
+    _, idx = cKDTree(out).query(b, k)
+    coef, _ = H.height_fit(out[idx], b)
+    return float(np.mean(coef[:, 0] ** 2))  # the fit's height under b
+
+
 def best_bilateral():
     best = {}
     with open(os.path.join(H.HERE, "results.csv"), newline="") as f:
@@ -121,6 +130,7 @@ def main():
     names = opt.shapes or sorted(f[:-4] for f in os.listdir(folder) if f.endswith(".xyz"))
     bil = best_bilateral()
     picks = {k: [] for k in LOSSES + ("default", "oracle")}
+    level = []  # each cell's noise, % of the bounding-sphere radius
     labels = ["mcm"] + [f"b{f:g}" for f in FACTORS]
     print("cell               true ratio per candidate: " + " ".join(f"{x:>6s}" for x in labels))
     with tempfile.TemporaryDirectory() as tmp:
@@ -159,6 +169,7 @@ def main():
                         score["tang"] += loss_tang(b, a_out)
                         score["bfit"] += loss_bfit(b, a_out)
                         score["mode"] += loss_mode(b, a_out, opt.mode_width * est, opt.mode_k)
+                        score["oquad"] += loss_oquad(b, a_out)
                         score["A-true"] += float(np.mean(case.distance(a_out) ** 2))
                     for k in LOSSES:
                         loss[k].append(score[k])
@@ -166,15 +177,18 @@ def main():
                 for k, i in chosen.items():
                     picks[k].append(true[i])
                 picks["default"].append(default)
+                level.append(round(100 * nf))
                 picks["oracle"].append(min(true))
                 print(f"{case.name:18s} " + " ".join(f"{t:6.3f}" for t in true) + " | picks: " +
                       " ".join(f"{k} {labels[i]}" for k, i in chosen.items()) +
                       f" | default {default:.3f}", flush=True)
-    print("choice     cells won  geo-mean  worst")
-    for k, v in picks.items():
-        v = np.array(v)
-        print(f"{k:10s} {int((v < 1).sum()):3d}/{len(v):<3d}    {np.exp(np.log(v).mean()):.3f}  "
-              f"{v.max():.3f}")
+    level = np.array(level)
+    for title, sel in [("all cells", level > 0)] + [(f"noise {x} %", level == x) for x in (1, 2, 3)]:
+        print(f"{title}\nchoice     cells won  geo-mean  worst")
+        for k, v in picks.items():
+            v = np.array(v)[sel]
+            print(f"{k:10s} {int((v < 1).sum()):3d}/{len(v):<3d}    {np.exp(np.log(v).mean()):.3f}  "
+                  f"{v.max():.3f}")
     return 0
 
 
