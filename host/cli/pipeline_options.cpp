@@ -223,6 +223,9 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   s.add("points", "points", static_cast<std::uint64_t>(rep.points));
   s.add("invalid", "invalid (untouched)", static_cast<std::uint64_t>(rep.invalid));
   s.add("isolated", "isolated (< 4 in ball)", static_cast<std::uint64_t>(rep.isolated));
+  if (command == "denoise")
+    s.add("reached", "isolated moved onto their neighbours' plane",
+          static_cast<std::uint64_t>(rep.reached));
   s.add("degenerate", "degenerate frames", static_cast<std::uint64_t>(rep.degenerate));
   s.add("radius", "radius", rep.radius, "(length)");
   s.add("sigma", "sigma", rep.sigma, "(length)");

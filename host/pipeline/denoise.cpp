@@ -1,6 +1,8 @@
 // denoise.cpp: orchestration of the filter and its baselines above the stage backend interface,
 // shared by the reference and OpenCL backends so both run the identical flow.
+#include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -509,6 +511,79 @@ void write_dump(PointCloud& cloud, const Buffers& b, const ValidPoints& v, const
   }
 }
 
+// DenoiseParams::reach_isolated. The stages leave a point whose ball holds fewer than
+// SF_MIN_BALL points where it is: with noise near a third of the radius (the 100k shapes at
+// 0.5 %), the Gaussian tail beyond about 3.5 deviations, 0.2-0.9 % of the points, keeps its
+// full offset. Each such point moves onto the plane of its 16 nearest filtered points (their
+// own outputs are final, so the order of the points does not matter), unless that plane lies
+// more than 2 radii away or they do not lie within 4 radii: a stray point, not noise. Returns
+// the number moved. x, y, z: the valid points' outputs; ever: their flags over all passes.
+std::size_t reach_isolated(std::vector<float>& x, std::vector<float>& y, std::vector<float>& z,
+                           const std::vector<std::uint8_t>& ever, float radius, int threads) {
+  constexpr unsigned kMask = SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM;
+  constexpr std::size_t kNear = 16;
+  std::vector<std::uint32_t> lost, kept;
+  for (std::uint32_t i = 0; i < ever.size(); ++i) (ever[i] & kMask ? lost : kept).push_back(i);
+  if (lost.empty() || kept.size() < kNear || !(radius > 0.f)) return 0;
+  std::vector<float> kx(kept.size()), ky(kept.size()), kz(kept.size());
+  for (std::size_t j = 0; j < kept.size(); ++j) {
+    kx[j] = x[kept[j]];
+    ky[j] = y[kept[j]];
+    kz[j] = z[kept[j]];
+  }
+  Octree tree;
+  tree.build(kx.data(), ky.data(), kz.data(), kept.size(), radius, threads);
+  const auto& X = tree.sorted_x();
+  const auto& Y = tree.sorted_y();
+  const auto& Z = tree.sorted_z();
+  std::vector<std::uint32_t> ball;
+  std::vector<std::pair<float, std::uint32_t>> near;
+  std::vector<std::array<float, 3>> moved(lost.size());
+  std::vector<char> moves(lost.size(), 0);
+  for (std::size_t m = 0; m < lost.size(); ++m) {
+    const std::uint32_t i = lost[m];
+    const float px = x[i], py = y[i], pz = z[i];
+    float r = radius;
+    for (int grow = 0; grow <= 2; ++grow, r *= 2.f) {  // r, 2r, 4r
+      ball.clear();
+      tree.ball(px, py, pz, r, ball);
+      if (ball.size() >= kNear) break;
+    }
+    if (ball.size() < kNear) continue;
+    near.clear();
+    for (const std::uint32_t q : ball) near.emplace_back(sf_dist2(px, py, pz, X[q], Y[q], Z[q]), q);
+    std::partial_sort(near.begin(), near.begin() + kNear, near.end());  // ties: slot order
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (std::size_t j = 0; j < kNear; ++j) {
+      const std::uint32_t q = near[j].second;
+      c += Eigen::Vector3d(double(X[q]) - px, double(Y[q]) - py, double(Z[q]) - pz);
+    }
+    c /= double(kNear);
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (std::size_t j = 0; j < kNear; ++j) {
+      const std::uint32_t q = near[j].second;
+      const Eigen::Vector3d d =
+          Eigen::Vector3d(double(X[q]) - px, double(Y[q]) - py, double(Z[q]) - pz) - c;
+      cov += d * d.transpose();
+    }
+    const Eigen::Vector3d n = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
+    const double h = n.dot(c);  // the plane's offset from the point along its normal
+    if (!(std::fabs(h) <= 2.0 * radius)) continue;
+    moved[m] = {static_cast<float>(px + h * n.x()), static_cast<float>(py + h * n.y()),
+                static_cast<float>(pz + h * n.z())};
+    moves[m] = 1;
+  }
+  std::size_t count = 0;
+  for (std::size_t m = 0; m < lost.size(); ++m)
+    if (moves[m]) {
+      x[lost[m]] = moved[m][0];
+      y[lost[m]] = moved[m][1];
+      z[lost[m]] = moved[m][2];
+      ++count;
+    }
+  return count;
+}
+
 std::size_t count_flags(const std::vector<std::uint8_t>& flags, unsigned mask) {
   std::size_t c = 0;
   for (std::uint8_t f : flags) c += (f & mask) ? 1 : 0;
@@ -620,6 +695,10 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
       ever[i] |= b.flags[k];
     }
   }
+  if (params.reach_isolated)
+    run.timed("isolated", nullptr, [&] {
+      s.report.reached = reach_isolated(x, y, z, ever, s.radius, params.threads);
+    });
   s.report.sigma = sp.sigma;
   s.report.base_sigma_n = choice.first_width;
   s.report.octree_level = tree.grid().level;

@@ -138,6 +138,13 @@ struct DenoiseParams {
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
   int passes = 2;                   ///< whole-filter passes (>1: sigma re-estimated each pass;
                                     ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
+  bool reach_isolated = true;  ///< after the passes, move each isolated point (fewer than 4 in
+                               ///< its ball at some stage, so left where it was: a noise tail
+                               ///< more than about a radius off the surface) onto the plane of
+                               ///< its 16 nearest filtered points, when that plane lies within 2
+                               ///< radii (further: a stray point, kept). bench/quality: 0.2-0.9 %
+                               ///< of the 100k shapes' points at 0.5 % noise held 40-60 % of the
+                               ///< squared error (cube 1.954 -> 1.52, edges 3.71 -> 3.07)
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
@@ -185,6 +192,8 @@ struct DenoiseReport {
   std::size_t points = 0;
   std::size_t invalid = 0;     ///< NaN / infinite coordinates, left untouched
   std::size_t isolated = 0;    ///< fewer than 4 points in the ball at some stage, not moved there
+  std::size_t reached = 0;     ///< isolated points then moved onto their neighbours' plane
+                               ///< (DenoiseParams::reach_isolated)
   std::size_t degenerate = 0;  ///< frames with a near-zero eigen-gap (deterministic tangent used)
   std::vector<StageTime> stages;
   double total_seconds = 0.0;

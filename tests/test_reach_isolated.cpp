@@ -1,0 +1,117 @@
+// test_reach_isolated.cpp: isolated points (fewer than 4 in their ball) moved onto their
+// neighbours' plane after the passes, stray points kept, and the CLI's switch and report.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "simfilter/cloud.hpp"
+#include "simfilter/denoise.hpp"
+#include "simfilter/io.hpp"
+#include "support/test_support.hpp"
+
+namespace {
+
+constexpr double kRadius = 0.03;  // the filter's ball, given so that the offsets below are exact
+constexpr double kSigma = 0.002;  // the plane's noise on every coordinate
+
+struct Scene {
+  std::vector<double> x, y, z;
+  std::vector<std::size_t> tails;  // 1.5 radii off the plane: nobody else in their ball
+  std::size_t far_stray = 0;       // 10 radii off: no 16 points within 4 radii
+  std::size_t near_stray = 0;      // 3 radii off: 16 neighbours found, but their plane too far
+};
+
+// A noisy unit square z = 0 of 20,000 points, then the isolated points, in the middle of it.
+Scene scene(unsigned seed) {
+  std::mt19937_64 g(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0), mid(0.25, 0.75);
+  std::normal_distribution<double> e(0.0, kSigma);
+  Scene s;
+  for (int i = 0; i < 20000; ++i) {
+    s.x.push_back(u(g) + e(g));
+    s.y.push_back(u(g) + e(g));
+    s.z.push_back(e(g));
+  }
+  auto add = [&](double h) {
+    s.x.push_back(mid(g));
+    s.y.push_back(mid(g));
+    s.z.push_back(h);
+    return s.x.size() - 1;
+  };
+  for (int i = 0; i < 6; ++i) s.tails.push_back(add((i % 2 ? -1.5 : 1.5) * kRadius));
+  s.far_stray = add(10.0 * kRadius);
+  s.near_stray = add(3.0 * kRadius);
+  return s;
+}
+
+// Absolute coordinate a (0 = x, 1 = y, 2 = z) of point i: the cloud stores it relative to
+// its origin.
+double at(const simfilter::PointCloud& c, std::size_t i, int a) {
+  const std::vector<float>& v = a == 0 ? c.x : a == 1 ? c.y : c.z;
+  return c.origin[a] + static_cast<double>(v[i]);
+}
+
+simfilter::DenoiseParams params() {
+  simfilter::DenoiseParams p;
+  p.backend = simfilter::Backend::Reference;
+  p.radius = kRadius;
+  return p;
+}
+
+TEST(ReachIsolated, MovesNoiseTailsOntoThePlaneAndKeepsStrayPoints) {
+  const unsigned seed = 5100;
+  const Scene s = scene(seed);
+  const simfilter::PointCloud in = simfilter::make_cloud(s.x, s.y, s.z);
+  simfilter::PointCloud c = in;
+  const simfilter::DenoiseReport rep = simfilter::denoise(c, params());
+  ASSERT_EQ(c.size(), s.x.size()) << "seed " << seed;
+  EXPECT_GE(rep.isolated, s.tails.size() + 2) << "seed " << seed;
+  EXPECT_EQ(rep.reached, s.tails.size()) << "seed " << seed;
+  for (std::size_t i : s.tails) {
+    // Onto the plane of the 16 nearest filtered points: within the noise left after
+    // filtering (a few sigma, and far below the 45e-3 offset), along the normal only.
+    EXPECT_LT(std::fabs(at(c, i, 2)), 4.0 * kSigma) << "point " << i << ", seed " << seed;
+    EXPECT_LT(std::hypot(at(c, i, 0) - s.x[i], at(c, i, 1) - s.y[i]), 0.05 * kRadius)
+        << "point " << i << ", seed " << seed;
+  }
+  for (std::size_t i : {s.far_stray, s.near_stray}) {  // bit for bit where they were
+    EXPECT_EQ(c.x[i], in.x[i]) << "point " << i << ", seed " << seed;
+    EXPECT_EQ(c.y[i], in.y[i]) << "point " << i << ", seed " << seed;
+    EXPECT_EQ(c.z[i], in.z[i]) << "point " << i << ", seed " << seed;
+  }
+}
+
+TEST(ReachIsolated, SwitchedOffLeavesThemWhereTheyWere) {
+  const unsigned seed = 5200;
+  const Scene s = scene(seed);
+  simfilter::DenoiseParams p = params();
+  p.reach_isolated = false;
+  const simfilter::PointCloud in = simfilter::make_cloud(s.x, s.y, s.z);
+  simfilter::PointCloud c = in;
+  const simfilter::DenoiseReport rep = simfilter::denoise(c, p);
+  EXPECT_EQ(rep.reached, 0u) << "seed " << seed;
+  for (std::size_t i : s.tails) EXPECT_EQ(c.z[i], in.z[i]) << "point " << i << ", seed " << seed;
+}
+
+TEST(ReachIsolated, CliReportsItAndKeepIsolatedTurnsItOff) {
+  const unsigned seed = 5300;
+  const Scene s = scene(seed);
+  const std::string in = simfilter_test::tmp("reach_in.ply");
+  const std::string out = simfilter_test::tmp("reach_out.ply");
+  simfilter::write_cloud(in, simfilter::make_cloud(s.x, s.y, s.z));
+  const std::string base = "--json denoise " + in + " -o " + out +
+                           " --backend reference --radius " + std::to_string(kRadius);
+  std::string text;
+  ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
+  EXPECT_NE(text.find("\"reached\":6"), std::string::npos) << text << "\nseed " << seed;
+  ASSERT_EQ(simfilter_test::run_cli(base + " --keep-isolated", &text), 0) << text;
+  EXPECT_NE(text.find("\"reached\":0"), std::string::npos) << text << "\nseed " << seed;
+  const simfilter::PointCloud kept = simfilter::read_cloud(out);
+  for (std::size_t i : s.tails)  // as written: float coordinates, 1e-6 of the offset
+    EXPECT_NEAR(at(kept, i, 2), s.z[i], 1e-6) << "point " << i << ", seed " << seed;
+}
+
+}  // namespace
