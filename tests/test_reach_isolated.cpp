@@ -96,7 +96,7 @@ TEST(ReachIsolated, SwitchedOffLeavesThemWhereTheyWere) {
   for (std::size_t i : s.tails) EXPECT_EQ(c.z[i], in.z[i]) << "point " << i << ", seed " << seed;
 }
 
-TEST(ReachIsolated, CliReportsItAndKeepIsolatedTurnsItOff) {
+TEST(ReachIsolated, CliReportsItAndZeroTurnsItOff) {
   const unsigned seed = 5300;
   const Scene s = scene(seed);
   const std::string in = simfilter_test::tmp("reach_in.ply");
@@ -107,7 +107,7 @@ TEST(ReachIsolated, CliReportsItAndKeepIsolatedTurnsItOff) {
   std::string text;
   ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
   EXPECT_NE(text.find("\"reached\":6"), std::string::npos) << text << "\nseed " << seed;
-  ASSERT_EQ(simfilter_test::run_cli(base + " --keep-isolated", &text), 0) << text;
+  ASSERT_EQ(simfilter_test::run_cli(base + " --reach-isolated 0", &text), 0) << text;
   EXPECT_NE(text.find("\"reached\":0"), std::string::npos) << text << "\nseed " << seed;
   const simfilter::PointCloud kept = simfilter::read_cloud(out);
   for (std::size_t i : s.tails)  // as written: float coordinates, 1e-6 of the offset

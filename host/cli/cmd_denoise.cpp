@@ -31,10 +31,11 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
                   "Whole-filter passes (each on the previous output, sigma re-estimated; 1 pass "
                   "uses --sigma-scale-single)")
       ->capture_default_str();
-  sub->add_flag("--keep-isolated", [o](std::int64_t) { o->params.reach_isolated = false; },
-                "Leave isolated points (fewer than 4 in their ball) where they are, instead of "
-                "moving each onto the plane of its 16 nearest filtered points when that plane "
-                "lies within 2 radii");
+  sub->add_option("--reach-isolated", o->params.reach_isolated,
+                  "Move each isolated point (fewer than 4 in its ball, which the stages leave "
+                  "where it is) onto the plane of its 16 nearest filtered points when that "
+                  "plane lies within 2 radii; 0 = leave them")
+      ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "
                   "normal, tangent, descriptor, weight_sum, candidates, all");
