@@ -1,10 +1,10 @@
 // test_quality_guard.cpp: CI guards: default denoise beats the bilateral (cube, sphere, PU-Net).
 //
 // The margins come from bench/quality/RESULTS.md ("CI guard"): on a 30k-point cube with noise
-// 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.325, last pass 1)
-// measured 0.661 (surface) and 0.553 (edge) of our bilateral at its best setting there; this
-// test's own sampling of the same cube measures 0.638 and 0.530. The bounds leave about 1.5%
-// and 5% (of the bench's ratio) of slack.
+// 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.4, last pass 1, isolated
+// points reached) measured 0.651 (surface) and 0.551 (edge) of our bilateral at its best
+// setting there; this test's own sampling of the same cube measures 0.636 and 0.560. The
+// bounds leave about 3% and 5% (of the bench's ratio) of slack.
 #include <gtest/gtest.h>
 
 #include <algorithm>
