@@ -566,7 +566,8 @@ std::size_t reach_isolated(std::vector<float>& x, std::vector<float>& y, std::ve
           Eigen::Vector3d(double(X[q]) - px, double(Y[q]) - py, double(Z[q]) - pz) - c;
       cov += d * d.transpose();
     }
-    const Eigen::Vector3d n = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
+    const Eigen::Vector3d n =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
     const double h = n.dot(c);  // the plane's offset from the point along its normal
     if (!(std::fabs(h) <= 2.0 * radius)) continue;
     moved[m] = {static_cast<float>(px + h * n.x()), static_cast<float>(py + h * n.y()),
@@ -696,9 +697,8 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     }
   }
   if (params.reach_isolated)
-    run.timed("isolated", nullptr, [&] {
-      s.report.reached = reach_isolated(x, y, z, ever, s.radius, params.threads);
-    });
+    run.timed("isolated", nullptr,
+              [&] { s.report.reached = reach_isolated(x, y, z, ever, s.radius, params.threads); });
   s.report.sigma = sp.sigma;
   s.report.base_sigma_n = choice.first_width;
   s.report.octree_level = tree.grid().level;

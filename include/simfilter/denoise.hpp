@@ -146,7 +146,8 @@ struct DenoiseParams {
                                ///< its 16 nearest filtered points, when that plane lies within 2
                                ///< radii (further: a stray point, kept). bench/quality: 0.2-0.9 %
                                ///< of the 100k shapes' points at 0.5 % noise held 40-60 % of the
-                               ///< squared error (cube 1.954 -> 1.52, edges 3.71 -> 3.07)
+                               ///< squared error (defaults-reach: cube 1.962 / 3.705 -> 1.463 /
+                               ///< 2.985 surface / edge, sphere 2.501 -> 0.944)
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
