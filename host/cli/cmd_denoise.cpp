@@ -34,7 +34,7 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
   sub->add_option("--reach-isolated", o->params.reach_isolated,
                   "Move each isolated point (fewer than 4 in its ball, which the stages leave "
                   "where it is) onto the plane of its 16 nearest filtered points when that "
-                  "plane lies within 2 radii; 0 = leave them")
+                  "plane lies within 2 radii and 8 x the noise estimate; 0 = leave them")
       ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "

@@ -516,12 +516,17 @@ void write_dump(PointCloud& cloud, const Buffers& b, const ValidPoints& v, const
 // 0.5 %), the Gaussian tail beyond about 3.5 deviations, 0.2-0.9 % of the points, keeps its
 // full offset. Each such point moves onto the plane of its 16 nearest filtered points (their
 // own outputs are final, so the order of the points does not matter), unless that plane lies
-// more than 2 radii away or they do not lie within 4 radii: a stray point, not noise. Returns
-// the number moved. x, y, z: the valid points' outputs; ever: their flags over all passes.
+// further than 2 radii or kTailNoise x the input's noise estimate (`noise`), or they do not
+// lie within 4 radii: then it is a point of its own (a wire or a pole in a sparse scan, a
+// stray return), not noise. Returns the number moved. x, y, z: the valid points' outputs;
+// ever: their flags over all passes.
 std::size_t reach_isolated(std::vector<float>& x, std::vector<float>& y, std::vector<float>& z,
-                           const std::vector<std::uint8_t>& ever, float radius, int threads) {
+                           const std::vector<std::uint8_t>& ever, float radius, double noise,
+                           int threads) {
   constexpr unsigned kMask = SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM;
   constexpr std::size_t kNear = 16;
+  constexpr double kTailNoise = 8.0;  // a Gaussian tail beyond 8 deviations: 1e-15 of the points
+  const double reach = std::min(2.0 * radius, kTailNoise * noise);
   std::vector<std::uint32_t> lost, kept;
   for (std::uint32_t i = 0; i < ever.size(); ++i) (ever[i] & kMask ? lost : kept).push_back(i);
   if (lost.empty() || kept.size() < kNear || !(radius > 0.f)) return 0;
@@ -569,7 +574,7 @@ std::size_t reach_isolated(std::vector<float>& x, std::vector<float>& y, std::ve
     const Eigen::Vector3d n =
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
     const double h = n.dot(c);  // the plane's offset from the point along its normal
-    if (!(std::fabs(h) <= 2.0 * radius)) continue;
+    if (!(std::fabs(h) <= reach)) continue;
     moved[m] = {static_cast<float>(px + h * n.x()), static_cast<float>(py + h * n.y()),
                 static_cast<float>(pz + h * n.z())};
     moves[m] = 1;
@@ -697,8 +702,16 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     }
   }
   if (params.reach_isolated)
-    run.timed("isolated", nullptr,
-              [&] { s.report.reached = reach_isolated(x, y, z, ever, s.radius, params.threads); });
+    run.timed("isolated", nullptr, [&] {
+      if (count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM) == 0) return;
+      // The input's noise bounds how far a noise tail can lie (the cloud is still
+      // the input here; non-finite points are not indexed).
+      Octree input;
+      input.build(cloud.x.data(), cloud.y.data(), cloud.z.data(), cloud.size(), s.radius,
+                  params.threads);
+      s.report.reached =
+          reach_isolated(x, y, z, ever, s.radius, estimate_noise(input, s.radius), params.threads);
+    });
   s.report.sigma = sp.sigma;
   s.report.base_sigma_n = choice.first_width;
   s.report.octree_level = tree.grid().level;

@@ -144,7 +144,8 @@ struct DenoiseParams {
                                ///< its ball at some stage, so left where it was: a noise tail
                                ///< more than about a radius off the surface) onto the plane of
                                ///< its 16 nearest filtered points, when that plane lies within 2
-                               ///< radii (further: a stray point, kept). bench/quality: 0.2-0.9 %
+                               ///< radii and 8 x the input's noise estimate (further: a point of
+                               ///< its own, a wire or a stray return, kept). bench/quality: 0.2-0.9 %
                                ///< of the 100k shapes' points at 0.5 % noise held 40-60 % of the
                                ///< squared error (defaults-reach: cube 1.962 / 3.705 -> 1.463 /
                                ///< 2.985 surface / edge, sphere 2.501 -> 0.944)
