@@ -56,20 +56,33 @@ double at(const simfilter::PointCloud& c, std::size_t i, int a) {
   return c.origin[a] + static_cast<double>(v[i]);
 }
 
-simfilter::DenoiseParams params() {
+// A scene denoised by the reference backend at the fixed radius: input, output and report.
+struct Denoised {
+  Scene s;
+  simfilter::PointCloud in, out;
+  simfilter::DenoiseReport rep;
+};
+
+Denoised denoised(unsigned seed, double sigma, double offset, bool reach = true) {
+  Denoised d;
+  d.s = scene(seed, sigma, offset);
+  d.in = simfilter::make_cloud(d.s.x, d.s.y, d.s.z);
+  d.out = d.in;
   simfilter::DenoiseParams p;
   p.backend = simfilter::Backend::Reference;
   p.radius = kRadius;
-  return p;
+  p.reach_isolated = reach;
+  d.rep = simfilter::denoise(d.out, p);
+  return d;
 }
 
 TEST(ReachIsolated, MovesNoiseTailsOntoThePlaneAndKeepsStrayPoints) {
   // 1.4 radii = 5.6 deviations off the plane: within 2 radii and 8 x the noise, so noise.
   const unsigned seed = 5100;
-  const Scene s = scene(seed, kNoisy, 1.4 * kRadius);
-  const simfilter::PointCloud in = simfilter::make_cloud(s.x, s.y, s.z);
-  simfilter::PointCloud c = in;
-  const simfilter::DenoiseReport rep = simfilter::denoise(c, params());
+  const Denoised d = denoised(seed, kNoisy, 1.4 * kRadius);
+  const Scene& s = d.s;
+  const simfilter::PointCloud &in = d.in, &c = d.out;
+  const simfilter::DenoiseReport& rep = d.rep;
   ASSERT_EQ(c.size(), s.x.size()) << "seed " << seed;
   // The plane's own tails are isolated and reached too.
   EXPECT_GE(rep.isolated, s.tails.size() + 2) << "seed " << seed;
@@ -94,25 +107,19 @@ TEST(ReachIsolated, KeepsPointsBeyondTheNoisesReach) {
   // The same 1.5 radii over a quieter plane are 22 deviations: a point of its own (a wire
   // over the ground), kept although its neighbours' plane is within 2 radii.
   const unsigned seed = 5150;
-  const Scene s = scene(seed, kQuiet, 1.5 * kRadius);
-  const simfilter::PointCloud in = simfilter::make_cloud(s.x, s.y, s.z);
-  simfilter::PointCloud c = in;
-  const simfilter::DenoiseReport rep = simfilter::denoise(c, params());
-  EXPECT_GE(rep.isolated, s.tails.size() + 2) << "seed " << seed;
-  EXPECT_EQ(rep.reached, 0u) << "seed " << seed;
-  for (std::size_t i : s.tails) EXPECT_EQ(c.z[i], in.z[i]) << "point " << i << ", seed " << seed;
+  const Denoised d = denoised(seed, kQuiet, 1.5 * kRadius);
+  EXPECT_GE(d.rep.isolated, d.s.tails.size() + 2) << "seed " << seed;
+  EXPECT_EQ(d.rep.reached, 0u) << "seed " << seed;
+  for (std::size_t i : d.s.tails)
+    EXPECT_EQ(d.out.z[i], d.in.z[i]) << "point " << i << ", seed " << seed;
 }
 
 TEST(ReachIsolated, SwitchedOffLeavesThemWhereTheyWere) {
   const unsigned seed = 5200;
-  const Scene s = scene(seed, kNoisy, 1.4 * kRadius);
-  simfilter::DenoiseParams p = params();
-  p.reach_isolated = false;
-  const simfilter::PointCloud in = simfilter::make_cloud(s.x, s.y, s.z);
-  simfilter::PointCloud c = in;
-  const simfilter::DenoiseReport rep = simfilter::denoise(c, p);
-  EXPECT_EQ(rep.reached, 0u) << "seed " << seed;
-  for (std::size_t i : s.tails) EXPECT_EQ(c.z[i], in.z[i]) << "point " << i << ", seed " << seed;
+  const Denoised d = denoised(seed, kNoisy, 1.4 * kRadius, false);
+  EXPECT_EQ(d.rep.reached, 0u) << "seed " << seed;
+  for (std::size_t i : d.s.tails)
+    EXPECT_EQ(d.out.z[i], d.in.z[i]) << "point " << i << ", seed " << seed;
 }
 
 TEST(ReachIsolated, CliReportsItAndZeroTurnsItOff) {
