@@ -322,6 +322,7 @@ struct BaseChoice {
   double first_step = 0.0;      // median displacement of the first pass's first MCM step
   double first_estimate = 0.0;  // the first bilateral-base pass's MCM noise estimate
   double first_width = 0.0;     // that pass's sigma_n
+  double input_noise = -1.0;    // estimate_noise of the input, once computed (< 0: not yet)
   bool bilateral = false;       // Auto: the first pass's MCM stopped early
   bool decided = false;
 };
@@ -349,9 +350,12 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
           // truncation of the noise besides the noise: 0.58-2.43 x the true noise over the
           // PU-Net cells, against 1.00-2.69 x for the quadric fits (bench/quality,
           // noise_estimators.py; punet-quad: geometric-mean ratio 0.833 against 0.859).
-          choice.first_width = p.base_sigma_n > 0.0
-                                   ? p.base_sigma_n
-                                   : p.base_sigma_n_scale * estimate_noise(tree, sp.radius);
+          if (p.base_sigma_n > 0.0) {
+            choice.first_width = p.base_sigma_n;
+          } else {  // the first pass's tree holds the input: reach_isolated reuses it
+            choice.input_noise = estimate_noise(tree, sp.radius);
+            choice.first_width = p.base_sigma_n_scale * choice.input_noise;
+          }
         }
         const double w = choice.first_estimate > 0.0
                              ? choice.first_width * est / choice.first_estimate
@@ -543,10 +547,8 @@ std::size_t reach_isolated(std::vector<float>& x, std::vector<float>& y, std::ve
   const auto& Z = tree.sorted_z();
   std::vector<std::uint32_t> ball;
   std::vector<std::pair<float, std::uint32_t>> near;
-  std::vector<std::array<float, 3>> moved(lost.size());
-  std::vector<char> moves(lost.size(), 0);
-  for (std::size_t m = 0; m < lost.size(); ++m) {
-    const std::uint32_t i = lost[m];
+  std::size_t count = 0;
+  for (const std::uint32_t i : lost) {
     const float px = x[i], py = y[i], pz = z[i];
     float r = radius;
     for (int grow = 0; grow <= 2; ++grow, r *= 2.f) {  // r, 2r, 4r
@@ -575,18 +577,11 @@ std::size_t reach_isolated(std::vector<float>& x, std::vector<float>& y, std::ve
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
     const double h = n.dot(c);  // the plane's offset from the point along its normal
     if (!(std::fabs(h) <= reach)) continue;
-    moved[m] = {static_cast<float>(px + h * n.x()), static_cast<float>(py + h * n.y()),
-                static_cast<float>(pz + h * n.z())};
-    moves[m] = 1;
+    x[i] = static_cast<float>(px + h * n.x());  // the tree holds copies of the kept points
+    y[i] = static_cast<float>(py + h * n.y());
+    z[i] = static_cast<float>(pz + h * n.z());
+    ++count;
   }
-  std::size_t count = 0;
-  for (std::size_t m = 0; m < lost.size(); ++m)
-    if (moves[m]) {
-      x[lost[m]] = moved[m][0];
-      y[lost[m]] = moved[m][1];
-      z[lost[m]] = moved[m][2];
-      ++count;
-    }
   return count;
 }
 
@@ -704,13 +699,17 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   if (params.reach_isolated)
     run.timed("isolated", nullptr, [&] {
       if (count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM) == 0) return;
-      // The input's noise bounds how far a noise tail can lie (the cloud is still
-      // the input here; non-finite points are not indexed).
-      Octree input;
-      input.build(cloud.x.data(), cloud.y.data(), cloud.z.data(), cloud.size(), s.radius,
-                  params.threads);
+      // The input's noise bounds how far a noise tail can lie. The bilateral base has it
+      // already; else from the input (the cloud is still the input here; non-finite points
+      // are not indexed).
+      if (choice.input_noise < 0.0) {
+        Octree input;
+        input.build(cloud.x.data(), cloud.y.data(), cloud.z.data(), cloud.size(), s.radius,
+                    params.threads);
+        choice.input_noise = estimate_noise(input, s.radius);
+      }
       s.report.reached =
-          reach_isolated(x, y, z, ever, s.radius, estimate_noise(input, s.radius), params.threads);
+          reach_isolated(x, y, z, ever, s.radius, choice.input_noise, params.threads);
     });
   s.report.sigma = sp.sigma;
   s.report.base_sigma_n = choice.first_width;
