@@ -235,6 +235,10 @@ Summary info_summary(const std::string& path, const PointCloud& c, std::size_t s
   s.add("octree_largest_cell", "octree largest cell (points)", static_cast<std::uint64_t>(largest));
   // What `denoise --base-sigma-n` would be a multiple of (the automatic width: 2.5 x).
   s.add("noise", "noise (estimated, quadric fits)", estimate_noise(oct, r30), "units");
+  // Walls thinner than the ball at k = 30: denoise takes the bilateral base over 0.1.
+  const ThinWalls walls = detect_thin_walls(oct, r30);
+  s.add("thin_walls", "balls holding two sheets (k = 30)", walls.fraction, "(share)");
+  s.add("wall_gap", "their median gap", walls.gap, "units");
   add_extras(s, c);
   if (!c.meta.comments.empty())
     s.add("comments", "comments", static_cast<std::uint64_t>(c.meta.comments.size()));

@@ -120,6 +120,23 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
 /// points. Deterministic.
 double estimate_noise(const Octree& tree, float radius);
 
+/// What detect_thin_walls found.
+struct ThinWalls {
+  double fraction = 0.0;  ///< share of the balls read whose heights split into two sheets
+  double gap = 0.0;       ///< median distance between the two sheets' mean heights there (units)
+  std::size_t balls = 0;  ///< balls read (at least 10 points each)
+};
+
+/// Walls thinner than the ball: over a fixed-stride sample of at most 5,000 of the points the
+/// tree indexes, the ball of `radius` about each (at least 10 points), its heights along the
+/// ball's PCA normal split in two groups of at least 20 % each with the least within-group sum
+/// of squares; the ball holds two sheets when the groups' separation (Ashman's D, sqrt(2) x
+/// mean gap / sqrt(sum of the variances)) exceeds what one flat noisy sheet reaches in 2 % of
+/// balls of its size, and 4 (that 2 % at 30 points). Smooth noisy surfaces read so in 2-5 % of
+/// their balls; a cloud whose walls lie about 4.5 noise deviations apart within the ball in
+/// about 20 %. Deterministic.
+ThinWalls detect_thin_walls(const Octree& tree, float radius);
+
 /// Mean nearest-neighbour spacing of a fixed-seed sample (for `simfilter info`).
 float estimate_spacing(const float* x, const float* y, const float* z, std::size_t n,
                        std::size_t sample = 2000, std::uint64_t seed = 0x5eed5eedULL);
