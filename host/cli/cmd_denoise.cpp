@@ -36,6 +36,12 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
                   "where it is) onto the plane of its 16 nearest filtered points when that "
                   "plane lies within 2 radii and 8 x the noise estimate; 0 = leave them")
       ->capture_default_str();
+  sub->add_option("--thin-walls", o->params.thin_walls,
+                  "Look for walls thinner than the ball (over 10 % of the balls hold two "
+                  "separated sheets); where found, --base auto is bilateral, and the bilateral "
+                  "base's automatic width stays under a third of the sheets' gap; 0 = do not "
+                  "look")
+      ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "
                   "normal, tangent, descriptor, weight_sum, candidates, all");

@@ -131,8 +131,9 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
   sub->add_option("--base", o.base,
                   "Smooth base: mcm (--mcm-iterations projection steps), bilateral "
                   "(--base-iterations bilateral steps; keeps walls thinner than the ball, "
-                  "which MCM pulls together, on sparse clouds), or auto (mcm; bilateral in "
-                  "every pass when the first pass's MCM stops early)")
+                  "which MCM pulls together), or auto (mcm; bilateral in every pass when "
+                  "--thin-walls finds walls thinner than the ball or the first pass's MCM "
+                  "stops early)")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "mcm", "bilateral"}));
   sub->add_option("--base-iterations", o.params.base_iterations, "Bilateral base: bilateral steps")
@@ -231,6 +232,10 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   s.add("sigma", "sigma", rep.sigma, "(length)");
   if (rep.base_sigma_n > 0)
     s.add("base_sigma_n", "bilateral base sigma_n", rep.base_sigma_n, "(length)");
+  if (command == "denoise") {
+    s.add("thin_walls", "balls holding two sheets", rep.thin_walls, "(share)");
+    s.add("wall_gap", "thin walls' gap (0 = none)", rep.wall_gap, "(length)");
+  }
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(rep.octree_level));
   if (rep.passes > 0) {
     s.add("passes", "passes run", static_cast<std::uint64_t>(rep.passes));

@@ -266,13 +266,14 @@ double median_step(const Octree& tree, const Buffers& b) {
 // was already mostly shrinkage: the positions after step t-2 are kept and MCM ends.
 int run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StageParams& sp,
             int iterations, int threads, double f0, double f1, double stop = 0.0,
-            double* first_step = nullptr) {
+            double* first_step = nullptr, bool built = false) {
   double prev = 0.0;
   std::vector<float> kx, ky, kz;  // positions after step t-2, by input index
   for (int it = 0; it < iterations; ++it) {
     run.tick("mcm", f0 + (f1 - f0) * it / iterations);
-    run.timed("octree", nullptr,
-              [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, threads); });
+    if (it > 0 || !built)  // built: the tree holds b.s* already
+      run.timed("octree", nullptr,
+                [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, threads); });
     run.timed("mcm", &be, [&] { be.mcm_step(tree, sp, b); });
     if (!(stop > 0.0) || !first_step) continue;
     const double step = median_step(tree, b);
@@ -323,24 +324,38 @@ struct BaseChoice {
   double first_estimate = 0.0;  // the first bilateral-base pass's MCM noise estimate
   double first_width = 0.0;     // that pass's sigma_n
   double input_noise = -1.0;    // estimate_noise of the input, once computed (< 0: not yet)
-  bool bilateral = false;       // Auto: the first pass's MCM stopped early
+  bool bilateral = false;       // Auto: thin walls, or the first pass's MCM stopped early
   bool decided = false;
+  ThinWalls walls;              // detect_thin_walls of the input (first pass; all 0: not read)
 };
+
+// More than this share of balls holding two sheets is a cloud with walls thinner than the ball:
+// 2-5 % on every bench cloud without such walls (sheets under 4 noise deviations apart, or none;
+// 100k shapes, PU-Net), 19 % on the PU-Net casting at 1 % noise (bench/quality/walls.py).
+constexpr double kThinWallShare = 0.1;
+// The bilateral base's width on thin walls, in gaps: the other sheet, one gap away along the
+// normal, weighs exp(-3^2 / 2) = 1 % of the point's own.
+constexpr double kWallGapWidths = 3.0;
+
+bool thin_walls_found(const BaseChoice& c) { return c.walls.fraction > kThinWallShare; }
+
 
 // Bilateral smooth base: `iterations` bilateral steps from b.s*, the octree rebuilt before each.
 // The first pass's sigma_n: base_sigma_n when given, else base_sigma_n_scale x the quadric
 // noise estimate of its input. A later pass scales it as the MCM noise estimate (one MCM step)
 // fell from the first pass's. Leaves the result in b.s*.
 void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams sp,
-                        const DenoiseParams& p, double f0, double f1, BaseChoice& choice) {
+                        const DenoiseParams& p, double f0, double f1, BaseChoice& choice,
+                        bool built = false) {
   sp.sigma_d = 0.5f * sp.radius;
   b.ox.assign(b.n, 0.f);
   b.oy.assign(b.n, 0.f);
   b.oz.assign(b.n, 0.f);
   for (int it = 0; it < p.base_iterations; ++it) {
     run.tick("mcm", f0 + (f1 - f0) * it / p.base_iterations);
-    run.timed("octree", nullptr,
-              [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
+    if (it > 0 || !built)  // built: the tree holds b.s* already
+      run.timed("octree", nullptr,
+                [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
     if (it == 0)
       run.timed("mcm", &be, [&] {
         const double est = mcm_displacement_scale(be, tree, sp, b);
@@ -355,6 +370,10 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
           } else {  // the first pass's tree holds the input: reach_isolated reuses it
             choice.input_noise = estimate_noise(tree, sp.radius);
             choice.first_width = p.base_sigma_n_scale * choice.input_noise;
+            // Thin walls: a width that reaches the other sheet averages the two together
+            // (bench/quality, punet-walls: PU-Net casting 1 %, 2.5 x the estimate is 6.7 x the noise).
+            if (thin_walls_found(choice))
+              choice.first_width = std::min(choice.first_width, choice.walls.gap / kWallGapWidths);
           }
         }
         const double w = choice.first_estimate > 0.0
@@ -386,11 +405,21 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   auto on_bilateral_base = [&] {
     return p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral);
   };
+  bool built = false;  // the tree holds b.s* (the base's first step need not rebuild it)
+  if (!choice.decided && p.thin_walls && p.base != SmoothBase::Mcm) {
+    // MCM pulls the two sheets of a wall thinner than the ball together; the bilateral base,
+    // with its width under their gap, keeps them apart.
+    run.timed("octree", nullptr,
+              [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
+    run.timed("walls", nullptr, [&] { choice.walls = detect_thin_walls(tree, sp.radius); });
+    if (p.base == SmoothBase::Auto) choice.bilateral = thin_walls_found(choice);
+    built = true;
+  }
   if (on_bilateral_base()) {
-    run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice);
+    run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, built);
   } else {
     steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
-                    p.mcm_stop, &choice.first_step);
+                    p.mcm_stop, &choice.first_step, built);
     mcm_stopped = steps < p.mcm_iterations;
     if (p.base == SmoothBase::Auto && !choice.decided && mcm_stopped) {
       // The ball is large against the shape: MCM shrinks it from the second step on. The
@@ -713,6 +742,8 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     });
   s.report.sigma = sp.sigma;
   s.report.base_sigma_n = choice.first_width;
+  s.report.thin_walls = choice.walls.fraction;
+  s.report.wall_gap = thin_walls_found(choice) ? choice.walls.gap : 0.0;
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
@@ -856,6 +887,8 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   }
   s.report.sigma = sp.sigma;
   s.report.base_sigma_n = choice.first_width;
+  s.report.thin_walls = choice.walls.fraction;
+  s.report.wall_gap = thin_walls_found(choice) ? choice.walls.gap : 0.0;
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);

@@ -1,0 +1,137 @@
+// test_thin_walls.cpp: walls thinner than the ball (two noisy sheets inside one ball) found by
+// detect_thin_walls, and kept apart by denoise, which MCM would pull together.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "simfilter/cloud.hpp"
+#include "simfilter/denoise.hpp"
+#include "simfilter/io.hpp"
+#include "simfilter/octree.hpp"
+#include "support/test_support.hpp"
+
+namespace {
+
+constexpr int kPerSheet = 4000;        // points per unit-square sheet
+constexpr double kGap = 0.02;          // the wall: sheets z = 0 and z = kGap
+constexpr double kNoise = kGap / 6.0;  // every coordinate; the sheets lie 6 deviations apart
+// The ball of 30 points on two sheets: 2 pi r^2 x 4000 = 30, so r = 0.0345 > kGap, and each
+// ball holds both sheets.
+constexpr float kRadius = 0.0345f;
+
+struct Slab {
+  std::vector<double> x, y, z;
+  std::vector<int> sheet;  // 0 or 1: which sheet the point was drawn on
+};
+
+Slab slab(unsigned seed, int sheets) {
+  std::mt19937_64 g(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> e(0.0, kNoise);
+  Slab s;
+  for (int k = 0; k < sheets; ++k)
+    for (int i = 0; i < kPerSheet; ++i) {
+      s.x.push_back(u(g) + e(g));
+      s.y.push_back(u(g) + e(g));
+      s.z.push_back(k * kGap + e(g));
+      s.sheet.push_back(k);
+    }
+  return s;
+}
+
+simfilter::ThinWalls walls_of(const Slab& s) {
+  std::vector<float> x(s.x.begin(), s.x.end()), y(s.y.begin(), s.y.end()),
+      z(s.z.begin(), s.z.end());
+  simfilter::Octree tree;
+  tree.build(x.data(), y.data(), z.data(), x.size(), kRadius);
+  return simfilter::detect_thin_walls(tree, kRadius);
+}
+
+// Mean height of each sheet's points and their RMS distance to their own true sheet.
+struct Sheets {
+  double separation = 0.0, rms = 0.0;
+};
+
+Sheets sheets_of(const simfilter::PointCloud& c, const Slab& s) {
+  double sum[2] = {0, 0}, n[2] = {0, 0}, ss = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const double z = c.origin[2] + static_cast<double>(c.z[i]);
+    sum[s.sheet[i]] += z;
+    n[s.sheet[i]] += 1;
+    ss += std::pow(z - s.sheet[i] * kGap, 2);
+  }
+  return {sum[1] / n[1] - sum[0] / n[0], std::sqrt(ss / static_cast<double>(c.size()))};
+}
+
+}  // namespace
+
+TEST(ThinWalls, OneNoisySheetIsNotAWall) {
+  const unsigned seed = 6100;
+  const simfilter::ThinWalls w = walls_of(slab(seed, 1));
+  EXPECT_GT(w.balls, 3000u) << "seed " << seed;
+  // A Gaussian slab's best two-group split reads over the separation threshold in 2-5 % of
+  // its balls (bench/quality); the cloud counts as walls above 10 %.
+  EXPECT_LT(w.fraction, 0.06) << "seed " << seed;
+}
+
+TEST(ThinWalls, TwoSheetsInOneBallAreFoundWithTheirGap) {
+  const unsigned seed = 6200;
+  const simfilter::ThinWalls w = walls_of(slab(seed, 2));
+  // 40 % of the balls at this seed: in the rest the split is blurred by the normal's tilt or
+  // one sheet holds under 20 % of the ball (near the squares' rim).
+  EXPECT_GT(w.fraction, 0.3) << "seed " << seed;
+  // The gap is read along the ball's PCA normal, which the other sheet tilts in a ball of 25
+  // points (16 degrees at the median): 0.92 of the true gap at this seed, hence 15 %.
+  EXPECT_NEAR(w.gap, kGap, 0.15 * kGap) << "seed " << seed;
+}
+
+TEST(ThinWalls, DenoiseKeepsTheSheetsApartWhereMcmPullsThemTogether) {
+  const unsigned seed = 6300;
+  const Slab s = slab(seed, 2);
+  const simfilter::PointCloud in = simfilter::make_cloud(s.x, s.y, s.z);
+  simfilter::DenoiseParams p;
+  p.backend = simfilter::Backend::Reference;
+  p.radius = kRadius;
+  simfilter::PointCloud on = in;
+  const simfilter::DenoiseReport rep = simfilter::denoise(on, p);
+  EXPECT_NEAR(rep.wall_gap, kGap, 0.15 * kGap) << "seed " << seed;  // as above
+  for (const int steps : rep.mcm_steps) EXPECT_EQ(steps, 0) << "bilateral base; seed " << seed;
+  EXPECT_GT(rep.base_sigma_n, 0.0) << "seed " << seed;
+  EXPECT_LE(rep.base_sigma_n, rep.wall_gap / 3.0) << "seed " << seed;
+  // Measured at this seed: the sheets 0.86 of the gap apart, 0.82 of the noise left; the
+  // normals, frames and descriptors still see both sheets in every ball.
+  const Sheets kept = sheets_of(on, s), noisy = sheets_of(in, s);
+  EXPECT_GT(kept.separation, 0.75 * kGap) << "seed " << seed;
+  EXPECT_LT(kept.rms, 0.9 * noisy.rms) << "seed " << seed;
+
+  p.thin_walls = false;  // MCM base: both sheets drawn to the middle
+  simfilter::PointCloud off = in;
+  const simfilter::DenoiseReport rep_off = simfilter::denoise(off, p);
+  EXPECT_EQ(rep_off.wall_gap, 0.0) << "seed " << seed;
+  // Measured: 0.03 of the gap apart, 2.9 x the noise (each sheet moved half the gap).
+  const Sheets pulled = sheets_of(off, s);
+  EXPECT_LT(pulled.separation, 0.25 * kGap) << "seed " << seed;
+  EXPECT_GT(pulled.rms, 2.0 * noisy.rms) << "seed " << seed;
+}
+
+TEST(ThinWalls, CliReportsTheGapAndZeroTurnsTheTestOff) {
+  const unsigned seed = 6400;
+  const Slab s = slab(seed, 2);
+  const std::string in = simfilter_test::tmp("walls_in.ply");
+  const std::string out = simfilter_test::tmp("walls_out.ply");
+  simfilter::write_cloud(in, simfilter::make_cloud(s.x, s.y, s.z));
+  const std::string base = "--json denoise " + in + " -o " + out +
+                           " --backend reference --radius " + std::to_string(kRadius);
+  std::string text;
+  ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
+  const std::size_t at_gap = text.find("\"wall_gap\":");
+  ASSERT_NE(at_gap, std::string::npos) << text;
+  EXPECT_NEAR(std::stod(text.substr(at_gap + 11)), kGap, 0.15 * kGap) << text << "\nseed " << seed;
+  EXPECT_NE(text.find("\"mcm_steps\":\"0,0\""), std::string::npos) << text << "\nseed " << seed;
+  ASSERT_EQ(simfilter_test::run_cli(base + " --thin-walls 0", &text), 0) << text;
+  EXPECT_NE(text.find("\"wall_gap\":0,"), std::string::npos) << text << "\nseed " << seed;
+  EXPECT_NE(text.find("\"thin_walls\":0,"), std::string::npos) << text << "\nseed " << seed;
+}
