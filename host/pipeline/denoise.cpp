@@ -339,7 +339,6 @@ constexpr double kWallGapWidths = 3.0;
 
 bool thin_walls_found(const BaseChoice& c) { return c.walls.fraction > kThinWallShare; }
 
-
 // Bilateral smooth base: `iterations` bilateral steps from b.s*, the octree rebuilt before each.
 // The first pass's sigma_n: base_sigma_n when given, else base_sigma_n_scale x the quadric
 // noise estimate of its input. A later pass scales it as the MCM noise estimate (one MCM step)
@@ -371,7 +370,8 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
             choice.input_noise = estimate_noise(tree, sp.radius);
             choice.first_width = p.base_sigma_n_scale * choice.input_noise;
             // Thin walls: a width that reaches the other sheet averages the two together
-            // (bench/quality, punet-walls: PU-Net casting 1 %, 2.5 x the estimate is 6.7 x the noise).
+            // (bench/quality, punet-walls: on PU-Net casting 1 %, 2.5 x the estimate is 6.7 x
+            // the noise).
             if (thin_walls_found(choice))
               choice.first_width = std::min(choice.first_width, choice.walls.gap / kWallGapWidths);
           }
