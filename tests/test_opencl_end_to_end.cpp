@@ -57,6 +57,8 @@ Case make_case(const std::string& name) {
     c.cloud = noisy_cube(20000, 0.005f * 1.7320508f, 3);
   else if (name == "cylinder")
     c.cloud = noisy_cylinder(20000, 0.005f * 1.5f, 5);
+  else if (name == "slab")  // thin walls: the bilateral base with its width under their gap
+    c.cloud = noisy_slab(8000, 0.02f, 0.02f / 6.f, 7);
   else if (name == "fandisk")
     c.cloud = load_ascii("boulch-pcpnet-shapes/fandisk100k.xyz", 4);
   else
@@ -78,9 +80,10 @@ class EndToEnd : public ::testing::TestWithParam<std::string> {
   Case c_;
 };
 
-// Two runs of denoise() at the given parameters, reference then OpenCL, compared.
-void expect_denoise_agrees(const Cloud& cloud, simfilter::DenoiseParams p,
-                           const std::string& what) {
+// Two runs of denoise() at the given parameters, reference then OpenCL, compared; returns the
+// reference's report.
+simfilter::DenoiseReport expect_denoise_agrees(const Cloud& cloud, simfilter::DenoiseParams p,
+                                               const std::string& what) {
   simfilter::PointCloud ref = to_cloud(cloud), ocl = ref;
   p.backend = simfilter::Backend::Reference;
   const simfilter::DenoiseReport rr = simfilter::denoise(ref, p);
@@ -93,6 +96,9 @@ void expect_denoise_agrees(const Cloud& cloud, simfilter::DenoiseParams p,
   EXPECT_EQ(rr.radius, ro.radius);
   EXPECT_EQ(rr.isolated, ro.isolated);
   EXPECT_EQ(rr.degenerate, ro.degenerate);
+  // The thin-wall test reads the input on the host, before any stage: the same on both.
+  EXPECT_EQ(rr.thin_walls, ro.thin_walls);
+  EXPECT_EQ(rr.wall_gap, ro.wall_gap);
   if (p.passes == 1) {
     // sigma comes from a median of |<V, n>| over bit-identical MCM and normals; the early MCM
     // stop from medians of bit-identical step displacements.
@@ -110,13 +116,17 @@ void expect_denoise_agrees(const Cloud& cloud, simfilter::DenoiseParams p,
     }
   }
   compare_outputs(ref, ocl, rr.radius, what);
+  return rr;
 }
 
 // The product's path: every parameter at its default.
 TEST_P(EndToEnd, DenoiseAgreesAtDefaults) {
   const simfilter::DenoiseParams p;
   SCOPED_TRACE("search " + std::to_string(p.search) + ", passes " + std::to_string(p.passes));
-  expect_denoise_agrees(c_.cloud, p, c_.cloud.name + " denoise (defaults)");
+  const simfilter::DenoiseReport r =
+      expect_denoise_agrees(c_.cloud, p, c_.cloud.name + " denoise (defaults)");
+  // Only the slab has walls thinner than the ball (and so runs on the bilateral base).
+  EXPECT_EQ(r.wall_gap > 0.0, GetParam() == "slab") << r.thin_walls;
 }
 
 // One pass over the 27-cell block (the paper's setting): no pass starts from differing inputs.
@@ -191,6 +201,6 @@ TEST(EndToEndContext, AutoPicksOpenCL) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Clouds, EndToEnd,
-                         ::testing::Values("cube", "cylinder", "fandisk", "bunny"));
+                         ::testing::Values("cube", "cylinder", "fandisk", "bunny", "slab"));
 
 }  // namespace

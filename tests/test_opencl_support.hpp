@@ -78,6 +78,21 @@ inline Cloud noisy_cube(std::size_t n, float noise, std::uint32_t seed) {
   return c;
 }
 
+// A thin wall: two unit squares z = 0 and z = gap, n / 2 points each, with noise.
+inline Cloud noisy_slab(std::size_t n, float gap, float noise, std::uint32_t seed) {
+  Cloud c;
+  c.name = "slab(seed " + std::to_string(seed) + ")";
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  std::normal_distribution<float> g(0.f, noise);
+  for (std::size_t i = 0; i < n; ++i) {
+    c.x.push_back(u(rng) + g(rng));
+    c.y.push_back(u(rng) + g(rng));
+    c.z.push_back((i % 2 ? gap : 0.f) + g(rng));
+  }
+  return c;
+}
+
 // Closed cylinder of radius 0.5 and height 1 (caps included, uniform by area), with noise.
 inline Cloud noisy_cylinder(std::size_t n, float noise, std::uint32_t seed) {
   Cloud c;
