@@ -117,7 +117,7 @@ TEST(ThinWalls, DenoiseKeepsTheSheetsApartWhereMcmPullsThemTogether) {
   EXPECT_GT(pulled.rms, 2.0 * noisy.rms) << "seed " << seed;
 }
 
-TEST(ThinWalls, CliReportsTheGapAndZeroTurnsTheTestOff) {
+TEST(ThinWalls, CliAndInfoReportTheWallsAndZeroTurnsTheTestOff) {
   const unsigned seed = 6400;
   const Slab s = slab(seed, 2);
   const std::string in = simfilter_test::tmp("walls_in.ply");
@@ -131,6 +131,11 @@ TEST(ThinWalls, CliReportsTheGapAndZeroTurnsTheTestOff) {
   ASSERT_NE(at_gap, std::string::npos) << text;
   EXPECT_NEAR(std::stod(text.substr(at_gap + 11)), kGap, 0.15 * kGap) << text << "\nseed " << seed;
   EXPECT_NE(text.find("\"mcm_steps\":\"0,0\""), std::string::npos) << text << "\nseed " << seed;
+  // `info` reads the same test at its k = 30 radius (about kRadius here).
+  ASSERT_EQ(simfilter_test::run_cli("--json info " + in, &text), 0) << text;
+  const std::size_t at_share = text.find("\"thin_walls\":");
+  ASSERT_NE(at_share, std::string::npos) << text;
+  EXPECT_GT(std::stod(text.substr(at_share + 13)), 0.1) << text << "\nseed " << seed;
   ASSERT_EQ(simfilter_test::run_cli(base + " --thin-walls 0", &text), 0) << text;
   EXPECT_NE(text.find("\"wall_gap\":0,"), std::string::npos) << text << "\nseed " << seed;
   EXPECT_NE(text.find("\"thin_walls\":0,"), std::string::npos) << text << "\nseed " << seed;
