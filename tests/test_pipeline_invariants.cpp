@@ -363,6 +363,9 @@ TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   DenoiseParams p = reference_params();
   p.passes = 2;
   p.mcm_stop = 0.0;  // the sigma_scale_stopped branch is not under test here
+  // Nor the switch to the bilateral base: on this coarse cube (r is 14 % of the side, noise 4 %
+  // of r) the MCM base rounds the shape by more than 1.25 x the noise.
+  p.mcm_collapse = 0.0;
   p.sigma_scale = 0.5;
   s.run(p, {0.0, 0.5, 0.25}, &DenoiseParams::sigma_scale_last);
   // 0 means sigma_scale: the same run, bit for bit. Half the factor, half the last pass's sigma.
@@ -399,6 +402,9 @@ TEST(PipelineInvariants, SigmaScaleSingleSetsOnlyAOnePassRunsSigma) {
   Sweep s(815);
   DenoiseParams p = reference_params();
   p.mcm_stop = 0.0;  // the sigma_scale_stopped branch is not under test here
+  // Nor the switch to the bilateral base: on this coarse cube (r is 14 % of the side, noise 4 %
+  // of r) the MCM base rounds the shape by more than 1.25 x the noise.
+  p.mcm_collapse = 0.0;
   p.sigma_scale = 0.5;
   s.run(p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single);
   s.expect_sigma_ratio(0, 1, 0.5);

@@ -1,4 +1,5 @@
-// test_quality_guard.cpp: CI guards: default denoise beats the bilateral (cube, sphere, PU-Net).
+// test_quality_guard.cpp: CI guards: default denoise beats the bilateral (cube, sphere, PU-Net)
+// and leaves an MCM base that pulls thin parts together (PU-Net chair).
 //
 // The margins come from bench/quality/RESULTS.md ("CI guard"): on a 30k-point cube with noise
 // 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.4, last pass 1, isolated
@@ -246,50 +247,66 @@ double surface_rmse(const simfilter::PointCloud& out, const std::vector<double>&
   return std::sqrt(s / static_cast<double>(out.size()));
 }
 
-class PunetGuard : public ::testing::TestWithParam<PunetCase> {};
+// A clean PU-Net shape (points and unit normals) with Gaussian noise of `frac` x its
+// bounding-sphere radius, seeded by kSeed + its point count. False if the file is missing.
+struct PunetCell {
+  std::vector<double> clean, normal, x, y, z;
+  double sd = 0.0;
+  std::uint32_t seed = 0;
+};
 
-TEST_P(PunetGuard, QuadricWidthBeatsTheMcmWidthAndTheBilateral) {
-  const PunetCase pc = GetParam();
-  const std::string rel = std::string("punet-mc5k/") + pc.name + ".xyz";
-  if (!simfilter_test::has_data(rel)) {
-    if (simfilter_test::in_ci()) FAIL() << "missing data file " << rel;
-    GTEST_SKIP() << "data file " << rel << " not present";
-  }
+bool load_punet(const std::string& name, double frac, PunetCell& c) {
+  const std::string rel = "punet-mc5k/" + name + ".xyz";
+  if (!simfilter_test::has_data(rel)) return false;
   std::ifstream in(simfilter_test::data_file(rel));
-  std::vector<double> clean, normal;
   double v[6];
   while (in >> v[0] >> v[1] >> v[2] >> v[3] >> v[4] >> v[5]) {
     const double len = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5]);
-    clean.insert(clean.end(), v, v + 3);
-    for (int a = 3; a < 6; ++a) normal.push_back(v[a] / len);
+    c.clean.insert(c.clean.end(), v, v + 3);
+    for (int a = 3; a < 6; ++a) c.normal.push_back(v[a] / len);
   }
-  const std::size_t n = clean.size() / 3;
-  ASSERT_GT(n, 1000u) << rel;
+  const std::size_t n = c.clean.size() / 3;
   double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
   for (std::size_t i = 0; i < n; ++i)
     for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], clean[3 * i + a]);
-      hi[a] = std::max(hi[a], clean[3 * i + a]);
+      lo[a] = std::min(lo[a], c.clean[3 * i + a]);
+      hi[a] = std::max(hi[a], c.clean[3 * i + a]);
     }
   double big_r = 0.0;  // bounding-sphere radius: farthest point from the box centre
   for (std::size_t i = 0; i < n; ++i) {
     double d2 = 0.0;
     for (int a = 0; a < 3; ++a) {
-      const double c = clean[3 * i + a] - 0.5 * (lo[a] + hi[a]);
-      d2 += c * c;
+      const double d = c.clean[3 * i + a] - 0.5 * (lo[a] + hi[a]);
+      d2 += d * d;
     }
     big_r = std::max(big_r, std::sqrt(d2));
   }
-  const std::uint32_t seed = kSeed + static_cast<std::uint32_t>(n);
-  SCOPED_TRACE(std::string(pc.name) + " 3 %, seed " + std::to_string(seed));
-  std::mt19937 g(seed);
-  std::vector<double> x(n), y(n), z(n);
-  const double sd = 0.03 * big_r;
+  c.seed = kSeed + static_cast<std::uint32_t>(n);
+  std::mt19937 g(c.seed);
+  c.sd = frac * big_r;
   for (std::size_t i = 0; i < n; ++i) {
-    x[i] = clean[3 * i] + sd * gaussian(g);
-    y[i] = clean[3 * i + 1] + sd * gaussian(g);
-    z[i] = clean[3 * i + 2] + sd * gaussian(g);
+    c.x.push_back(c.clean[3 * i] + c.sd * gaussian(g));
+    c.y.push_back(c.clean[3 * i + 1] + c.sd * gaussian(g));
+    c.z.push_back(c.clean[3 * i + 2] + c.sd * gaussian(g));
   }
+  return true;
+}
+
+class PunetGuard : public ::testing::TestWithParam<PunetCase> {};
+
+TEST_P(PunetGuard, QuadricWidthBeatsTheMcmWidthAndTheBilateral) {
+  const PunetCase pc = GetParam();
+  PunetCell cell;
+  if (!load_punet(pc.name, 0.03, cell)) {
+    if (simfilter_test::in_ci()) FAIL() << "missing data file punet-mc5k/" << pc.name << ".xyz";
+    GTEST_SKIP() << "data file punet-mc5k/" << pc.name << ".xyz not present";
+  }
+  const std::vector<double>&clean = cell.clean, &normal = cell.normal, &x = cell.x, &y = cell.y,
+        &z = cell.z;
+  const std::size_t n = x.size();
+  ASSERT_GT(n, 1000u) << pc.name;
+  const double sd = cell.sd;
+  SCOPED_TRACE(std::string(pc.name) + " 3 %, seed " + std::to_string(cell.seed));
   const simfilter::PointCloud noisy = simfilter::make_cloud(x, y, z);
   simfilter::DenoiseParams dp;
   dp.backend = simfilter::Backend::Reference;
@@ -335,5 +352,46 @@ INSTANTIATE_TEST_SUITE_P(Shapes, PunetGuard,
                          [](const ::testing::TestParamInfo<PunetCase>& i) {
                            return std::string(i.param.name);
                          });
+
+// Measured by the chair test below, plus about 5 % slack: the cell is still lost to the
+// bilateral, by 2 %, where the MCM base lost by 67 %.
+constexpr double kMaxCollapseGain = 0.64;   // default / the MCM base (measured 0.610)
+constexpr double kMaxCollapseRatio = 1.07;  // default / bilateral (measured 1.019)
+
+// The PU-Net chair at 1 % noise: MCM does not stop on it, but its thin legs and slats are
+// pulled together, so the MCM base moves the median point 1.36 x the noise estimate
+// (bench/quality, collapse). DenoiseParams::mcm_collapse (1.25) then takes the bilateral base.
+// Bench: 1.702 -> 1.003 of the bilateral.
+TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
+  PunetCell cell;
+  if (!load_punet("chair", 0.01, cell)) {
+    if (simfilter_test::in_ci()) FAIL() << "missing data file punet-mc5k/chair.xyz";
+    GTEST_SKIP() << "data file punet-mc5k/chair.xyz not present";
+  }
+  SCOPED_TRACE("chair 1 %, seed " + std::to_string(cell.seed));
+  const simfilter::PointCloud noisy = simfilter::make_cloud(cell.x, cell.y, cell.z);
+  auto rmse = [&](const simfilter::PointCloud& c) {
+    return surface_rmse(c, cell.clean, cell.normal);
+  };
+  simfilter::DenoiseParams dp;
+  dp.backend = simfilter::Backend::Reference;
+  simfilter::PointCloud ours = noisy, mcm = noisy;
+  const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
+  dp.radius = rep.radius;
+  dp.mcm_collapse = 0.0;
+  const simfilter::DenoiseReport rm = simfilter::denoise(mcm, dp);
+  const double best_bil = best_bilateral(noisy, rep.radius, rmse);
+  const double a = rmse(ours), m = rmse(mcm);
+  const std::string msg = "noisy " + std::to_string(rmse(noisy)) + ", denoise " +
+                          std::to_string(a) + ", on the MCM base " + std::to_string(m) +
+                          ", bilateral " + std::to_string(best_bil);
+  std::printf("chair 1 %%: %s\n", msg.c_str());
+  ASSERT_FALSE(rep.mcm_steps.empty());
+  ASSERT_FALSE(rm.mcm_steps.empty());
+  EXPECT_EQ(rep.mcm_steps[0], 0) << msg;                 // the bilateral base ran
+  EXPECT_EQ(rm.mcm_steps[0], dp.mcm_iterations) << msg;  // MCM did not stop by itself
+  EXPECT_LT(a, kMaxCollapseGain * m) << msg;
+  EXPECT_LT(a, kMaxCollapseRatio * best_bil) << msg;
+}
 
 }  // namespace

@@ -125,6 +125,11 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "End MCM when a step moves the points (median) more than this x the step "
                   "before: shrinkage, no longer noise (0 = always --mcm-iterations steps)")
       ->capture_default_str();
+  sub->add_option("--mcm-collapse", o.params.mcm_collapse,
+                  "With --base auto: the bilateral base when the first pass's MCM base moved "
+                  "the median point more than this x the noise estimate (MCM removed shape, "
+                  "such as thin parts pulled together; 0 = off)")
+      ->capture_default_str();
   sub->add_option("--sigma-scale-stopped", o.params.sigma_scale_stopped,
                   "Factor of the automatic similarity width in a pass whose MCM stopped early")
       ->capture_default_str();
@@ -132,8 +137,8 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "Smooth base: mcm (--mcm-iterations projection steps), bilateral "
                   "(--base-iterations bilateral steps; keeps walls thinner than the ball, "
                   "which MCM pulls together), or auto (mcm; bilateral in every pass when "
-                  "--thin-walls finds walls thinner than the ball or the first pass's MCM "
-                  "stops early)")
+                  "--thin-walls finds walls thinner than the ball, or the first pass's MCM "
+                  "stops early or moves the points further than noise can, --mcm-collapse)")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "mcm", "bilateral"}));
   sub->add_option("--base-iterations", o.params.base_iterations, "Bilateral base: bilateral steps")

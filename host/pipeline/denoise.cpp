@@ -146,6 +146,8 @@ void validate(const DenoiseParams& p) {
   if (!(p.frame_gap >= 0.0) || !std::isfinite(p.frame_gap)) bad("frame-gap must be >= 0");
   if (p.passes < 1 || p.passes > 100) bad("passes must be in [1, 100]");
   if (!(p.mcm_stop >= 0.0) || !std::isfinite(p.mcm_stop)) bad("mcm-stop must be >= 0 (0 = off)");
+  if (!(p.mcm_collapse >= 0.0) || !std::isfinite(p.mcm_collapse))
+    bad("mcm-collapse must be >= 0 (0 = off)");
   if (!(p.sigma_scale_stopped > 0.0) || !std::isfinite(p.sigma_scale_stopped))
     bad("sigma-scale-stopped must be > 0");
   if (p.base_iterations < 1 || p.base_iterations > 1000)
@@ -326,7 +328,8 @@ struct BaseChoice {
   double input_noise = -1.0;    // estimate_noise of the input, once computed (< 0: not yet)
   bool bilateral = false;       // Auto: thin walls, or the first pass's MCM stopped early
   bool decided = false;
-  ThinWalls walls;              // detect_thin_walls of the input (first pass; all 0: not read)
+  // detect_thin_walls of the input (first pass; all 0: not read)
+  ThinWalls walls;
 };
 
 // More than this share of balls holding two sheets is a cloud with walls thinner than the ball:
@@ -337,7 +340,22 @@ constexpr double kThinWallShare = 0.1;
 // normal, weighs exp(-3^2 / 2) = 1 % of the point's own.
 constexpr double kWallGapWidths = 3.0;
 
-bool thin_walls_found(const BaseChoice& c) { return c.walls.fraction > kThinWallShare; }
+bool thin_walls_found(const BaseChoice& c) {
+  return c.walls.fraction > kThinWallShare;
+}
+
+// Fits for the collapse check's noise estimate: a median, read within about 2 % from 5,000.
+constexpr std::size_t kCollapseSample = 5000;
+
+// Median distance from each point's input position to its smooth base position.
+double median_displacement(const Buffers& b) {
+  std::vector<float> d(b.n);
+  for (std::size_t k = 0; k < b.n; ++k)
+    d[k] = std::sqrt((b.px[k] - b.sx[k]) * (b.px[k] - b.sx[k]) +
+                     (b.py[k] - b.sy[k]) * (b.py[k] - b.sy[k]) +
+                     (b.pz[k] - b.sz[k]) * (b.pz[k] - b.sz[k]));
+  return median(d);
+}
 
 // Bilateral smooth base: `iterations` bilateral steps from b.s*, the octree rebuilt before each.
 // The first pass's sigma_n: base_sigma_n when given, else base_sigma_n_scale x the quadric
@@ -406,22 +424,35 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     return p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral);
   };
   bool built = false;  // the tree holds b.s* (the base's first step need not rebuild it)
-  if (!choice.decided && p.thin_walls && p.base != SmoothBase::Mcm) {
-    // MCM pulls the two sheets of a wall thinner than the ball together; the bilateral base,
-    // with its width under their gap, keeps them apart.
+  const bool first_auto = p.base == SmoothBase::Auto && !choice.decided;
+  const bool walls = !choice.decided && p.thin_walls && p.base != SmoothBase::Mcm;
+  double collapse_noise = -1.0;  // the input's noise estimate, for the collapse check
+  if (walls || (first_auto && p.mcm_collapse > 0.0)) {
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
-    run.timed("walls", nullptr, [&] { choice.walls = detect_thin_walls(tree, sp.radius); });
-    if (p.base == SmoothBase::Auto) choice.bilateral = thin_walls_found(choice);
     built = true;
   }
+  if (walls) {
+    // MCM pulls the two sheets of a wall thinner than the ball together; the bilateral base,
+    // with its width under their gap, keeps them apart.
+    run.timed("walls", nullptr, [&] { choice.walls = detect_thin_walls(tree, sp.radius); });
+    if (p.base == SmoothBase::Auto) choice.bilateral = thin_walls_found(choice);
+  }
+  if (first_auto && p.mcm_collapse > 0.0 && !choice.bilateral)
+    run.timed("walls", nullptr,
+              [&] { collapse_noise = estimate_noise(tree, sp.radius, kCollapseSample); });
   if (on_bilateral_base()) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, built);
   } else {
     steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
                     p.mcm_stop, &choice.first_step, built);
     mcm_stopped = steps < p.mcm_iterations;
-    if (p.base == SmoothBase::Auto && !choice.decided && mcm_stopped) {
+    // The MCM base moved the median point further than noise can: it removed shape (noise
+    // alone moves a point by 0.674 of its deviation at the median; thin parts pulled
+    // together read more). bench/quality, collapse: PU-Net chair 1 % 1.36 x the estimate.
+    const bool collapsed = collapse_noise >= 0.0 && !mcm_stopped &&
+                           median_displacement(b) > p.mcm_collapse * collapse_noise;
+    if (first_auto && (mcm_stopped || collapsed)) {
       // The ball is large against the shape: MCM shrinks it from the second step on. The
       // bilateral base keeps it (bench/quality: PU-Net 5k 44 -> 56 of 60 cells won).
       choice.bilateral = true;

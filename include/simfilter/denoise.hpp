@@ -27,7 +27,8 @@ enum class Interpolation {
 
 /// What gives the smooth base p_S (ALGORITHM.md section 2).
 enum class SmoothBase {
-  Auto,      ///< Mcm; when the first pass's MCM stops early (mcm_stop), Bilateral in every pass
+  Auto,      ///< Mcm; Bilateral in every pass when the input has thin walls (thin_walls) or the
+             ///< first pass's MCM stops early (mcm_stop) or collapses the shape (mcm_collapse)
   Mcm,       ///< mean curvature motion: projection on the ball's regression plane
   Bilateral  ///< bilateral steps (section 7): edge-keeping, and a ball straddling two sheets of
              ///< a thin part does not pull its points together
@@ -68,6 +69,14 @@ struct DenoiseParams {
                            ///< 0 = always mcm_iterations steps. (bench/quality: PU-Net 5k
                            ///< cells won against bilateral from 1 to 56 of 60 with base Auto;
                            ///< the 100k synthetic shapes at 0.25-1 % noise never stop)
+  double mcm_collapse = 1.25;  ///< Auto: when the first pass's MCM base (not stopped early)
+                              ///< moved the median point more than this x the input's noise
+                              ///< estimate, the bilateral base in every pass: MCM removed
+                              ///< shape (noise alone moves a point by 0.674 of its deviation at
+                              ///< the median). bench/quality, collapse: PU-Net chair 1 % reads
+                              ///< 1.36 (1.702 -> 1.00 of the bilateral); every other cloud on
+                              ///< the MCM base 0.63-0.92, the plate at 0.1 % noise 1.11.
+                              ///< 0 = off
   SmoothBase base = SmoothBase::Auto;  ///< what the smooth base is (bench/quality: Auto wins
                                        ///< 56 of 60 PU-Net cells; the same on 100k)
   int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
