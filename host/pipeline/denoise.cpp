@@ -435,11 +435,11 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   if (walls) {
     // MCM pulls the two sheets of a wall thinner than the ball together; the bilateral base,
     // with its width under their gap, keeps them apart.
-    run.timed("walls", nullptr, [&] { choice.walls = detect_thin_walls(tree, sp.radius); });
+    run.timed("base_choice", nullptr, [&] { choice.walls = detect_thin_walls(tree, sp.radius); });
     if (p.base == SmoothBase::Auto) choice.bilateral = thin_walls_found(choice);
   }
   if (first_auto && p.mcm_collapse > 0.0 && !choice.bilateral)
-    run.timed("walls", nullptr,
+    run.timed("base_choice", nullptr,
               [&] { collapse_noise = estimate_noise(tree, sp.radius, kCollapseSample); });
   if (on_bilateral_base()) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, built);
