@@ -12,6 +12,7 @@ namespace simfilter {
 namespace {
 
 constexpr int kFitNeighbors = 16;          // the point and its 15 nearest
+constexpr std::size_t kMaxSample = 20000;  // fits per cloud: the estimate is one number
 constexpr int kMaxGrowth = 2;              // the neighbour search stops at 4 x the radius
 
 // One quadric fit on a noisy plane, sigma / rho16 against the median residual / rho16 (rho16:
@@ -38,14 +39,13 @@ double through_table(double reading) {
 
 }  // namespace
 
-double estimate_noise(const Octree& tree, float radius, std::size_t sample) {
+double estimate_noise(const Octree& tree, float radius) {
   const std::size_t n = tree.num_points();
   if (n < static_cast<std::size_t>(kFitNeighbors)) return 0.0;
   const auto& X = tree.sorted_x();
   const auto& Y = tree.sorted_y();
   const auto& Z = tree.sorted_z();
-  sample = std::max<std::size_t>(sample, 1);
-  const std::size_t stride = (n + sample - 1) / sample;  // sorted order: spread in space
+  const std::size_t stride = (n + kMaxSample - 1) / kMaxSample;  // sorted order: spread in space
   std::vector<double> residual, rho;
   std::vector<std::uint32_t> ball;
   std::vector<std::pair<float, std::uint32_t>> near;

@@ -325,7 +325,7 @@ struct BaseChoice {
   double first_step = 0.0;      // median displacement of the first pass's first MCM step
   double first_estimate = 0.0;  // the first bilateral-base pass's MCM noise estimate
   double first_width = 0.0;     // that pass's sigma_n
-  double input_noise = -1.0;    // estimate_noise of the input, once computed (< 0: not yet)
+  double input_noise = -1.0;    // estimate_noise of the input, computed once (< 0: not yet)
   bool bilateral = false;       // Auto: thin walls, or the first pass's MCM stopped early
   bool decided = false;
   // detect_thin_walls of the input (first pass; all 0: not read)
@@ -343,9 +343,6 @@ constexpr double kWallGapWidths = 3.0;
 bool thin_walls_found(const BaseChoice& c) {
   return c.walls.fraction > kThinWallShare;
 }
-
-// Fits for the collapse check's noise estimate: a median, read within about 2 % from 5,000.
-constexpr std::size_t kCollapseSample = 5000;
 
 // Median distance from each point's input position to its smooth base position.
 double median_displacement(const Buffers& b) {
@@ -385,7 +382,7 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
           if (p.base_sigma_n > 0.0) {
             choice.first_width = p.base_sigma_n;
           } else {  // the first pass's tree holds the input: reach_isolated reuses it
-            choice.input_noise = estimate_noise(tree, sp.radius);
+            if (choice.input_noise < 0.0) choice.input_noise = estimate_noise(tree, sp.radius);
             choice.first_width = p.base_sigma_n_scale * choice.input_noise;
             // Thin walls: a width that reaches the other sheet averages the two together
             // (bench/quality, punet-walls: on PU-Net casting 1 %, 2.5 x the estimate is 6.7 x
@@ -426,7 +423,6 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   bool built = false;  // the tree holds b.s* (the base's first step need not rebuild it)
   const bool first_auto = p.base == SmoothBase::Auto && !choice.decided;
   const bool walls = !choice.decided && p.thin_walls && p.base != SmoothBase::Mcm;
-  double collapse_noise = -1.0;  // the input's noise estimate, for the collapse check
   if (walls || (first_auto && p.mcm_collapse > 0.0)) {
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
@@ -438,9 +434,10 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     run.timed("base_choice", nullptr, [&] { choice.walls = detect_thin_walls(tree, sp.radius); });
     if (p.base == SmoothBase::Auto) choice.bilateral = thin_walls_found(choice);
   }
+  // The collapse check's noise estimate; reach_isolated and a bilateral base reuse it.
   if (first_auto && p.mcm_collapse > 0.0 && !choice.bilateral)
     run.timed("base_choice", nullptr,
-              [&] { collapse_noise = estimate_noise(tree, sp.radius, kCollapseSample); });
+              [&] { choice.input_noise = estimate_noise(tree, sp.radius); });
   if (on_bilateral_base()) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, built);
   } else {
@@ -450,8 +447,8 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     // The MCM base moved the median point further than noise can: it removed shape (noise
     // alone moves a point by 0.674 of its deviation at the median; thin parts pulled
     // together read more). bench/quality, collapse: PU-Net chair 1 % 1.36 x the estimate.
-    const bool collapsed = collapse_noise >= 0.0 && !mcm_stopped &&
-                           median_displacement(b) > p.mcm_collapse * collapse_noise;
+    const bool collapsed = first_auto && p.mcm_collapse > 0.0 && !mcm_stopped &&
+                           median_displacement(b) > p.mcm_collapse * choice.input_noise;
     if (first_auto && (mcm_stopped || collapsed)) {
       // The ball is large against the shape: MCM shrinks it from the second step on. The
       // bilateral base keeps it (bench/quality: PU-Net 5k 44 -> 56 of 60 cells won).

@@ -112,13 +112,13 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
 
 /// The noise of the points the tree indexes (standard deviation, their length units): the
 /// median dof-corrected residual of a quadric height fit over each point's 16 nearest (over a
-/// fixed-stride sample of at most `sample` points), read through a noisy plane's table so that
+/// fixed-stride sample of at most 20,000 points), read through a noisy plane's table so that
 /// noise comparable to the spacing reads true (within 0.93-1.06 on the bench's 100k shapes at
 /// 0.1-1 % noise; parts thinner than the spacing read high). What the bilateral smooth base's
 /// automatic width is scaled from. `radius`: where the neighbour search starts (widened twice
 /// at most, to 4 x; a point with fewer than 16 within that is left out). 0 for fewer than 16
 /// points. Deterministic.
-double estimate_noise(const Octree& tree, float radius, std::size_t sample = 20000);
+double estimate_noise(const Octree& tree, float radius);
 
 /// What detect_thin_walls found.
 struct ThinWalls {
