@@ -132,9 +132,8 @@ TEST(ReachIsolated, CliReportsItAndZeroTurnsItOff) {
                            " --backend reference --radius " + std::to_string(kRadius);
   std::string text;
   ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
-  const std::size_t at_reached = text.find("\"reached\":");
-  ASSERT_NE(at_reached, std::string::npos) << text;
-  EXPECT_GE(std::stoul(text.substr(at_reached + 10)), s.tails.size()) << text << "\nseed " << seed;
+  EXPECT_GE(simfilter_test::json_number(text, "reached"), static_cast<double>(s.tails.size()))
+      << text << "\nseed " << seed;
   ASSERT_EQ(simfilter_test::run_cli(base + " --reach-isolated 0", &text), 0) << text;
   EXPECT_NE(text.find("\"reached\":0,"), std::string::npos) << text << "\nseed " << seed;
   const simfilter::PointCloud kept = simfilter::read_cloud(out);

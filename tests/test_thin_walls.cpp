@@ -127,16 +127,13 @@ TEST(ThinWalls, CliAndInfoReportTheWallsAndZeroTurnsTheTestOff) {
                            " --backend reference --radius " + std::to_string(kRadius);
   std::string text;
   ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
-  const std::size_t at_gap = text.find("\"wall_gap\":");
-  ASSERT_NE(at_gap, std::string::npos) << text;
-  EXPECT_NEAR(std::stod(text.substr(at_gap + 11)), kGap, 0.15 * kGap) << text << "\nseed " << seed;
+  EXPECT_NEAR(simfilter_test::json_number(text, "wall_gap"), kGap, 0.15 * kGap)
+      << text << "\nseed " << seed;
   EXPECT_NE(text.find("\"mcm_steps\":\"0,0\""), std::string::npos) << text << "\nseed " << seed;
   // `info` reads the same test at its k = 30 radius (about kRadius here).
   ASSERT_EQ(simfilter_test::run_cli("--json info " + in, &text), 0) << text;
-  const std::size_t at_share = text.find("\"thin_walls\":");
-  ASSERT_NE(at_share, std::string::npos) << text;
-  EXPECT_GT(std::stod(text.substr(at_share + 13)), 0.1) << text << "\nseed " << seed;
+  EXPECT_GT(simfilter_test::json_number(text, "thin_walls"), 0.1) << text << "\nseed " << seed;
   ASSERT_EQ(simfilter_test::run_cli(base + " --thin-walls 0", &text), 0) << text;
-  EXPECT_NE(text.find("\"wall_gap\":0,"), std::string::npos) << text << "\nseed " << seed;
-  EXPECT_NE(text.find("\"thin_walls\":0,"), std::string::npos) << text << "\nseed " << seed;
+  EXPECT_EQ(simfilter_test::json_number(text, "wall_gap"), 0.0) << text << "\nseed " << seed;
+  EXPECT_EQ(simfilter_test::json_number(text, "thin_walls"), 0.0) << text << "\nseed " << seed;
 }

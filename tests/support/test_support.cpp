@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -88,6 +89,13 @@ void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<dou
     y.push_back(p[1] + g(rng));
     z.push_back(p[2] + g(rng));
   }
+}
+
+double json_number(const std::string& json, const std::string& key) {
+  const std::string tag = "\"" + key + "\":";
+  const std::size_t at = json.find(tag);
+  if (at == std::string::npos) return std::nan("");
+  return std::strtod(json.c_str() + at + tag.size(), nullptr);
 }
 
 int run_cli(const std::string& args, std::string* output) {

@@ -31,6 +31,9 @@ void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<dou
 /// stdout+stderr into *output.
 int run_cli(const std::string& args, std::string* output = nullptr);
 
+/// The number after `"key":` in a JSON report (the first such key), or NaN if absent.
+double json_number(const std::string& json, const std::string& key);
+
 /// True when running under CI (environment CI=true).
 bool in_ci();
 
