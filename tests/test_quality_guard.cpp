@@ -145,11 +145,11 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnNoisyCube) {
 constexpr std::size_t kSparsePoints = 3000;
 constexpr double kSparseNoise = 0.01;  // of the radius, per coordinate
 // Measured here: noisy 9.94e-3; default denoise (MCM stops after 1 step, so every pass uses
-// the bilateral base) 2.123e-3; the MCM base with the early stop 1.848e-3 (1 step kept); the
+// the bilateral base) 2.257e-3; the MCM base with the early stop 1.848e-3 (1 step kept); the
 // MCM base without it 2.343e-3; our bilateral, better of 2 and 3 iterations, 9.116e-3.
 // Bounds: the measured ratios plus slack.
-constexpr double kMaxSparseRatio = 0.3;    // default / bilateral (measured 0.233)
-constexpr double kMaxDefaultRatio = 0.95;  // default / MCM without the stop (measured 0.938)
+constexpr double kMaxSparseRatio = 0.3;    // default / bilateral (measured 0.248)
+constexpr double kMaxDefaultRatio = 0.99;  // default / MCM without the stop (measured 0.963)
 constexpr double kMaxStopRatio = 0.85;     // MCM with the stop / without (measured 0.789)
 
 // The bilateral's error at its better iteration count (2 or 3), as the bench takes it.
@@ -344,24 +344,24 @@ TEST_P(PunetGuard, QuadricWidthBeatsTheMcmWidthAndTheBilateral) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, PunetGuard,
-                         // Measured by this test: star 0.728 / 0.883, eight 0.768 / 0.848,
-                         // duck 0.786 / 0.912; the bounds leave about 3 %.
-                         ::testing::Values(PunetCase{"star", 0.75, 0.91},
-                                           PunetCase{"eight", 0.79, 0.875},
-                                           PunetCase{"duck", 0.81, 0.94}),
+                         // Measured by this test: star 0.735 / 0.905, eight 0.725 / 0.850,
+                         // duck 0.799 / 0.927; the bounds leave about 3 %.
+                         ::testing::Values(PunetCase{"star", 0.76, 0.93},
+                                           PunetCase{"eight", 0.75, 0.875},
+                                           PunetCase{"duck", 0.82, 0.955}),
                          [](const ::testing::TestParamInfo<PunetCase>& i) {
                            return std::string(i.param.name);
                          });
 
-// Measured by the chair test below, plus about 5 % slack: the cell is still lost to the
-// bilateral, by 2 %, where the MCM base lost by 67 %.
-constexpr double kMaxCollapseGain = 0.64;   // default / the MCM base (measured 0.610)
-constexpr double kMaxCollapseRatio = 1.07;  // default / bilateral (measured 1.019)
+// Measured by the chair test below, plus slack: the cell is won against the bilateral, by
+// 0.8 % here (1.9 % on the bench's noise), where the MCM base lost by 67 %.
+constexpr double kMaxCollapseGain = 0.62;   // default / the MCM base (measured 0.593)
+constexpr double kMaxCollapseRatio = 1.02;  // default / bilateral (measured 0.992)
 
 // The PU-Net chair at 1 % noise: MCM does not stop on it, but its thin legs and slats are
 // pulled together, so the MCM base moves the median point 1.36 x the noise estimate
 // (bench/quality, collapse). DenoiseParams::mcm_collapse (1.25) then takes the bilateral base.
-// Bench: 1.702 -> 1.003 of the bilateral.
+// Bench: 1.702 -> 0.981 of the bilateral (1.003 before base_sigma_n_scale 2.25).
 TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
   PunetCell cell;
   if (!load_punet("chair", 0.01, cell)) {

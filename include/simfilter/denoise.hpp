@@ -81,12 +81,14 @@ struct DenoiseParams {
                                        ///< 56 of 60 PU-Net cells; the same on 100k)
   int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
                             ///< passes beat 2 steps)
-  double base_sigma_n_scale = 2.5;  ///< bilateral base: the first pass's sigma_n = scale x
-                                    ///< the noise estimate of local quadric fits (16 nearest,
-                                    ///< read through a noisy plane's table); a later pass scales
-                                    ///< it as one MCM step's displacement falls (bench/quality,
-                                    ///< punet-quad: PU-Net 5k geometric-mean ratio 0.833 at 2 and
-                                    ///< 2.5, 0.839 at 3, against 0.859 with the MCM estimate)
+  double base_sigma_n_scale = 2.25;  ///< bilateral base: the first pass's sigma_n = scale x
+                                     ///< the noise estimate of local quadric fits (16 nearest,
+                                     ///< read through a noisy plane's table); a later pass
+                                     ///< scales it as one MCM step's displacement falls
+                                     ///< (bench/quality, punet-bsn3: PU-Net 5k 58 of 60 cells,
+                                     ///< geometric-mean ratio 0.806, against 57 and 0.807 at
+                                     ///< 2.5 and 58 and 0.808 at 2; 1 % cells want narrower,
+                                     ///< 3 % wider)
   double base_sigma_n = 0.0;  ///< bilateral base: the first pass's sigma_n, length units, when
                               ///< the noise is known (later passes scale it as above);
                               ///< 0 = base_sigma_n_scale x the estimate above
