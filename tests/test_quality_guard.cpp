@@ -137,6 +137,12 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnNoisyCube) {
   // Dense and noisy: MCM removes noise in every step, the early stop must not end it.
   EXPECT_EQ(rep.mcm_steps, std::vector<int>(static_cast<std::size_t>(dp.passes), dp.mcm_iterations))
       << msg;
+  // Nor must the collapse check fire: its MCM base moved the points as noise does (bench:
+  // 0.77 x the noise estimate on the 100k cube at 0.5 %).
+  EXPECT_EQ(rep.base, "mcm") << msg;
+  EXPECT_EQ(rep.base_reason, "MCM kept") << msg;
+  EXPECT_GT(rep.mcm_collapse_reading, 0.5) << msg;
+  EXPECT_LT(rep.mcm_collapse_reading, dp.mcm_collapse) << msg;
 }
 
 // The sparse regime of the PU-Net 5k set (bench/quality/RESULTS.md): a sphere of kSparsePoints
@@ -207,7 +213,11 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {
                           std::to_string(best_bil) + ", radius " + std::to_string(rep.radius);
   std::printf("%s\n", msg.c_str());
   EXPECT_EQ(rep.mcm_steps[0], 0) << msg;  // switched to the bilateral base
+  EXPECT_EQ(rep.base, "bilateral") << msg;
+  EXPECT_EQ(rep.base_reason, "MCM stopped early") << msg;
   EXPECT_LT(rm.mcm_steps[0], dp.mcm_iterations) << msg;
+  EXPECT_EQ(rm.base, "mcm") << msg;  // asked for: kept though it stopped
+  EXPECT_EQ(rm.base_reason, "requested") << msg;
   EXPECT_LT(a, kMaxSparseRatio * best_bil) << msg;
   EXPECT_LT(a, kMaxDefaultRatio * p) << msg;
   EXPECT_LT(m, kMaxStopRatio * p) << msg;
@@ -390,6 +400,14 @@ TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
   ASSERT_FALSE(rm.mcm_steps.empty());
   EXPECT_EQ(rep.mcm_steps[0], 0) << msg;                 // the bilateral base ran
   EXPECT_EQ(rm.mcm_steps[0], dp.mcm_iterations) << msg;  // MCM did not stop by itself
+  EXPECT_EQ(rep.base, "bilateral") << msg;
+  EXPECT_EQ(rep.base_reason, "MCM collapse") << msg;
+  // The reading the check compared (bench: 1.36 on the bench's noise draw).
+  EXPECT_GT(rep.mcm_collapse_reading, simfilter::DenoiseParams().mcm_collapse) << msg;
+  EXPECT_GT(rep.noise, 0.0) << msg;
+  EXPECT_EQ(rm.base, "mcm") << msg;
+  EXPECT_EQ(rm.base_reason, "MCM kept") << msg;
+  EXPECT_EQ(rm.mcm_collapse_reading, 0.0) << msg;  // the check is off
   EXPECT_LT(a, kMaxCollapseGain * m) << msg;
   EXPECT_LT(a, kMaxCollapseRatio * best_bil) << msg;
 }

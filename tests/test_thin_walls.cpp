@@ -101,6 +101,9 @@ TEST(ThinWalls, DenoiseKeepsTheSheetsApartWhereMcmPullsThemTogether) {
   for (const int steps : rep.mcm_steps) EXPECT_EQ(steps, 0) << "bilateral base; seed " << seed;
   EXPECT_GT(rep.base_sigma_n, 0.0) << "seed " << seed;
   EXPECT_LE(rep.base_sigma_n, rep.wall_gap / 3.0) << "seed " << seed;
+  EXPECT_EQ(rep.base, "bilateral") << "seed " << seed;
+  EXPECT_EQ(rep.base_reason, "thin walls") << "seed " << seed;
+  EXPECT_GT(rep.noise, 0.0) << "seed " << seed;  // the bilateral base's width reads it
   // Measured at this seed: the sheets 0.86 of the gap apart, 0.82 of the noise left; the
   // normals, frames and descriptors still see both sheets in every ball.
   const Sheets kept = sheets_of(on, s), noisy = sheets_of(in, s);
@@ -111,6 +114,7 @@ TEST(ThinWalls, DenoiseKeepsTheSheetsApartWhereMcmPullsThemTogether) {
   simfilter::PointCloud off = in;
   const simfilter::DenoiseReport rep_off = simfilter::denoise(off, p);
   EXPECT_EQ(rep_off.wall_gap, 0.0) << "seed " << seed;
+  EXPECT_EQ(rep_off.base, "mcm") << "seed " << seed;
   // Measured: 0.03 of the gap apart, 2.9 x the noise (each sheet moved half the gap).
   const Sheets pulled = sheets_of(off, s);
   EXPECT_LT(pulled.separation, 0.25 * kGap) << "seed " << seed;
@@ -130,6 +134,9 @@ TEST(ThinWalls, CliAndInfoReportTheWallsAndZeroTurnsTheTestOff) {
   EXPECT_NEAR(simfilter_test::json_number(text, "wall_gap"), kGap, 0.15 * kGap)
       << text << "\nseed " << seed;
   EXPECT_NE(text.find("\"mcm_steps\":\"0,0\""), std::string::npos) << text << "\nseed " << seed;
+  EXPECT_NE(text.find("\"base\":\"bilateral\""), std::string::npos) << text << "\nseed " << seed;
+  EXPECT_NE(text.find("\"base_reason\":\"thin walls\""), std::string::npos)
+      << text << "\nseed " << seed;
   // `info` reads the same test at its k = 30 radius (about kRadius here).
   ASSERT_EQ(simfilter_test::run_cli("--json info " + in, &text), 0) << text;
   EXPECT_GT(simfilter_test::json_number(text, "thin_walls"), 0.1) << text << "\nseed " << seed;

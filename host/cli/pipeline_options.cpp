@@ -235,8 +235,16 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   s.add("degenerate", "degenerate frames", static_cast<std::uint64_t>(rep.degenerate));
   s.add("radius", "radius", rep.radius, "(length)");
   s.add("sigma", "sigma", rep.sigma, "(length)");
+  if (!rep.base.empty()) {
+    s.add("base", "smooth base", rep.base);
+    s.add("base_reason", "why that base", rep.base_reason);
+  }
   if (rep.base_sigma_n > 0)
     s.add("base_sigma_n", "bilateral base sigma_n", rep.base_sigma_n, "(length)");
+  if (rep.noise > 0) s.add("noise", "input noise (estimated)", rep.noise, "(length)");
+  if (rep.mcm_collapse_reading > 0)
+    s.add("mcm_collapse_reading", "MCM base's median move / noise", rep.mcm_collapse_reading,
+          "(x; --mcm-collapse compares)");
   if (command == "denoise") {
     s.add("thin_walls", "balls holding two sheets", rep.thin_walls, "(share)");
     s.add("wall_gap", "thin walls' gap (0 = none)", rep.wall_gap, "(length)");

@@ -328,6 +328,8 @@ struct BaseChoice {
   double input_noise = -1.0;    // estimate_noise of the input, computed once (< 0: not yet)
   bool bilateral = false;       // Auto: thin walls, or the first pass's MCM stopped early
   bool decided = false;
+  const char* reason = "";       // why the passes use the base they use (DenoiseReport)
+  double collapse_reading = 0.0;  // first pass's MCM base: median displacement / input_noise
   // detect_thin_walls of the input (first pass; all 0: not read)
   ThinWalls walls;
 };
@@ -342,6 +344,19 @@ constexpr double kWallGapWidths = 3.0;
 
 bool thin_walls_found(const BaseChoice& c) {
   return c.walls.fraction > kThinWallShare;
+}
+
+// The base choice's readings, as the report gives them.
+void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p) {
+  r.base = p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && c.bilateral)
+               ? "bilateral"
+               : "mcm";
+  r.base_reason = c.reason;
+  r.base_sigma_n = c.first_width;
+  r.noise = c.input_noise > 0.0 ? c.input_noise : 0.0;
+  r.mcm_collapse_reading = c.collapse_reading;
+  r.thin_walls = c.walls.fraction;
+  r.wall_gap = thin_walls_found(c) ? c.walls.gap : 0.0;
 }
 
 // Median distance from each point's input position to its smooth base position.
@@ -432,7 +447,10 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     // MCM pulls the two sheets of a wall thinner than the ball together; the bilateral base,
     // with its width under their gap, keeps them apart.
     run.timed("base_choice", nullptr, [&] { choice.walls = detect_thin_walls(tree, sp.radius); });
-    if (p.base == SmoothBase::Auto) choice.bilateral = thin_walls_found(choice);
+    if (p.base == SmoothBase::Auto && thin_walls_found(choice)) {
+      choice.bilateral = true;
+      choice.reason = "thin walls";
+    }
   }
   // The collapse check's noise estimate; reach_isolated and a bilateral base reuse it.
   if (first_auto && p.mcm_collapse > 0.0 && !choice.bilateral)
@@ -447,9 +465,12 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     // The MCM base moved the median point further than noise can: it removed shape (noise
     // alone moves a point by 0.674 of its deviation at the median; thin parts pulled
     // together read more). bench/quality, collapse: PU-Net chair 1 % 1.36 x the estimate.
-    const bool collapsed = first_auto && p.mcm_collapse > 0.0 && !mcm_stopped &&
-                           median_displacement(b) > p.mcm_collapse * choice.input_noise;
+    const bool check = first_auto && p.mcm_collapse > 0.0 && !mcm_stopped;
+    const double moved = check ? median_displacement(b) : 0.0;
+    if (check && choice.input_noise > 0.0) choice.collapse_reading = moved / choice.input_noise;
+    const bool collapsed = check && moved > p.mcm_collapse * choice.input_noise;
     if (first_auto && (mcm_stopped || collapsed)) {
+      choice.reason = mcm_stopped ? "MCM stopped early" : "MCM collapse";
       // The ball is large against the shape: MCM shrinks it from the second step on. The
       // bilateral base keeps it (bench/quality: PU-Net 5k 44 -> 56 of 60 cells won).
       choice.bilateral = true;
@@ -461,6 +482,8 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       mcm_stopped = false;
     }
   }
+  if (!choice.decided && !*choice.reason)
+    choice.reason = p.base != SmoothBase::Auto ? "requested" : "MCM kept";
   choice.decided = true;
   const bool bilateral_base = on_bilateral_base();  // Auto may have switched above
   run.tick("octree", f0 + 0.4 * span);
@@ -769,9 +792,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
           reach_isolated(x, y, z, ever, s.radius, choice.input_noise, params.threads);
     });
   s.report.sigma = sp.sigma;
-  s.report.base_sigma_n = choice.first_width;
-  s.report.thin_walls = choice.walls.fraction;
-  s.report.wall_gap = thin_walls_found(choice) ? choice.walls.gap : 0.0;
+  report_choice(s.report, choice, params);
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
@@ -914,9 +935,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
     out[s.valid.index[b.input_index[q]]] = SF_EXP(-((d2 * inv_gg) * inv_s2));
   }
   s.report.sigma = sp.sigma;
-  s.report.base_sigma_n = choice.first_width;
-  s.report.thin_walls = choice.walls.fraction;
-  s.report.wall_gap = thin_walls_found(choice) ? choice.walls.gap : 0.0;
+  report_choice(s.report, choice, params);
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);

@@ -205,8 +205,17 @@ struct DenoiseReport {
   std::string notice;   ///< one line on how the backend was chosen (Auto fell back), or empty
   double radius = 0.0;  ///< ball radius used, length units
   double sigma = 0.0;   ///< similarity width used (last pass), length units
+  std::string base;           ///< the smooth base the passes used: "mcm" or "bilateral"
+  std::string base_reason;    ///< why: "requested" (DenoiseParams::base), "thin walls", "MCM
+                              ///< stopped early", "MCM collapse" or "MCM kept" (SmoothBase::Auto)
   double base_sigma_n = 0.0;  ///< bilateral base: the first pass's normal-offset width, length
                               ///< units; 0 when the passes used MCM
+  double noise = 0.0;         ///< the input's noise estimate (estimate_noise), length units, when
+                              ///< the run needed it (bilateral base, collapse check, isolated
+                              ///< points); 0 = not computed
+  double mcm_collapse_reading = 0.0;  ///< SmoothBase::Auto: the first pass's MCM base moved the
+                                      ///< median point this x `noise` (DenoiseParams::
+                                      ///< mcm_collapse compares it); 0 = not read
   int octree_level = 0;
   int passes = 0;              ///< whole-filter passes run (a later pass whose MCM is pure
                                ///< shrinkage from its second step on is not run)
