@@ -366,6 +366,7 @@ TEST(PipelineInvariants, SigmaScaleLastSetsOnlyTheLastPassSigma) {
   // Nor the switch to the bilateral base: on this coarse cube (r is 14 % of the side, noise 4 %
   // of r) the MCM base rounds the shape by more than 1.25 x the noise.
   p.mcm_collapse = 0.0;
+  p.output_collapse = 0.0;
   p.sigma_scale = 0.5;
   s.run(p, {0.0, 0.5, 0.25}, &DenoiseParams::sigma_scale_last);
   // 0 means sigma_scale: the same run, bit for bit. Half the factor, half the last pass's sigma.
@@ -405,6 +406,7 @@ TEST(PipelineInvariants, SigmaScaleSingleSetsOnlyAOnePassRunsSigma) {
   // Nor the switch to the bilateral base: on this coarse cube (r is 14 % of the side, noise 4 %
   // of r) the MCM base rounds the shape by more than 1.25 x the noise.
   p.mcm_collapse = 0.0;
+  p.output_collapse = 0.0;
   p.sigma_scale = 0.5;
   s.run(p, {0.0, 0.25}, &DenoiseParams::sigma_scale_single);
   s.expect_sigma_ratio(0, 1, 0.5);

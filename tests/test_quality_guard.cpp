@@ -143,6 +143,9 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnNoisyCube) {
   EXPECT_EQ(rep.base_reason, "MCM kept") << msg;
   EXPECT_GT(rep.mcm_collapse_reading, 0.5) << msg;
   EXPECT_LT(rep.mcm_collapse_reading, dp.mcm_collapse) << msg;
+  // Nor the output check: the first pass moved the points as far as noise does (bench: 0.65).
+  EXPECT_GT(rep.output_collapse_reading, 0.5) << msg;
+  EXPECT_LT(rep.output_collapse_reading, dp.output_collapse) << msg;
 }
 
 // The sparse regime of the PU-Net 5k set (bench/quality/RESULTS.md): a sphere of kSparsePoints
@@ -364,14 +367,15 @@ INSTANTIATE_TEST_SUITE_P(Shapes, PunetGuard,
                          });
 
 // Measured by the chair test below, plus slack: the cell is won against the bilateral, by
-// 0.8 % here (1.9 % on the bench's noise), where the MCM base lost by 67 %.
-constexpr double kMaxCollapseGain = 0.62;   // default / the MCM base (measured 0.593)
-constexpr double kMaxCollapseRatio = 1.02;  // default / bilateral (measured 0.992)
+// 12 % here (11 % on the bench's noise), where the MCM base lost by 67 %.
+constexpr double kMaxCollapseGain = 0.56;   // default / the MCM base (measured 0.529)
+constexpr double kMaxCollapseRatio = 0.92;  // default / bilateral (measured 0.884)
 
 // The PU-Net chair at 1 % noise: MCM does not stop on it, but its thin legs and slats are
 // pulled together, so the MCM base moves the median point 1.36 x the noise estimate
 // (bench/quality, collapse). DenoiseParams::mcm_collapse (1.25) then takes the bilateral base.
-// Bench: 1.702 -> 0.981 of the bilateral (1.003 before base_sigma_n_scale 2.25).
+// Its width is then collapse_sigma_n_scale x the estimate, which reads the thin parts as noise
+// too. Bench: 1.702 -> 0.890 of the bilateral (1.003 at 2.5 x the estimate, 0.981 at 2.25).
 TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
   PunetCell cell;
   if (!load_punet("chair", 0.01, cell)) {
@@ -388,7 +392,8 @@ TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
   simfilter::PointCloud ours = noisy, mcm = noisy;
   const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
   dp.radius = rep.radius;
-  dp.mcm_collapse = 0.0;
+  dp.mcm_collapse = 0.0;  // both checks off: the MCM base
+  dp.output_collapse = 0.0;
   const simfilter::DenoiseReport rm = simfilter::denoise(mcm, dp);
   const double best_bil = best_bilateral(noisy, rep.radius, rmse);
   const double a = rmse(ours), m = rmse(mcm);
@@ -411,5 +416,64 @@ TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
   EXPECT_LT(a, kMaxCollapseGain * m) << msg;
   EXPECT_LT(a, kMaxCollapseRatio * best_bil) << msg;
 }
+
+// Measured by the chair 2 % test below, plus slack.
+constexpr double kMaxOutputGain = 0.85;   // default / the MCM base (measured 0.80)
+constexpr double kMaxOutputRatio = 1.01;  // default / bilateral (measured 0.98)
+
+// The PU-Net chair at 2 % noise: MCM neither stops nor moves the median point more than 1.25 x
+// the noise estimate (0.92: its legs and slats are thinner than the noise is deep), but the first
+// pass's output still sits further from the input than noise can put it (0.78 x the estimate,
+// every other bench cloud on the MCM base 0.46-0.68). DenoiseParams::output_collapse (0.72) runs
+// the pass again on the bilateral base, at collapse_sigma_n_scale x the estimate. Bench: 1.224 ->
+// 0.979 of the bilateral.
+TEST(PunetCollapse, ChairTwoPercentRerunsOnTheBilateralBaseWhenTheOutputMovedTooFar) {
+  PunetCell cell;
+  if (!load_punet("chair", 0.02, cell)) {
+    if (simfilter_test::in_ci()) FAIL() << "missing data file punet-mc5k/chair.xyz";
+    GTEST_SKIP() << "data file punet-mc5k/chair.xyz not present";
+  }
+  SCOPED_TRACE("chair 2 %, seed " + std::to_string(cell.seed));
+  const simfilter::PointCloud noisy = simfilter::make_cloud(cell.x, cell.y, cell.z);
+  auto rmse = [&](const simfilter::PointCloud& c) {
+    return surface_rmse(c, cell.clean, cell.normal);
+  };
+  simfilter::DenoiseParams dp;
+  dp.backend = simfilter::Backend::Reference;
+  simfilter::PointCloud ours = noisy, mcm = noisy;
+  std::vector<double> seen;  // progress of the run, whose first pass runs twice
+  dp.progress = [&](const std::string&, double f) {
+    seen.push_back(f);
+    return true;
+  };
+  const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
+  dp.progress = nullptr;
+  ASSERT_FALSE(seen.empty());
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end())) << "progress went backwards";
+  EXPECT_EQ(seen.back(), 1.0);
+  dp.radius = rep.radius;
+  dp.output_collapse = 0.0;
+  const simfilter::DenoiseReport rm = simfilter::denoise(mcm, dp);
+  const double best_bil = best_bilateral(noisy, rep.radius, rmse);
+  const double a = rmse(ours), m = rmse(mcm);
+  const std::string msg = "noisy " + std::to_string(rmse(noisy)) + ", denoise " +
+                          std::to_string(a) + " (output reading " +
+                          std::to_string(rep.output_collapse_reading) + ", base reading " +
+                          std::to_string(rep.mcm_collapse_reading) + "), on the MCM base " +
+                          std::to_string(m) + ", bilateral " + std::to_string(best_bil);
+  std::printf("chair 2 %%: %s\n", msg.c_str());
+  EXPECT_EQ(rep.base, "bilateral") << msg;
+  EXPECT_EQ(rep.base_reason, "output collapse") << msg;
+  EXPECT_GT(rep.output_collapse_reading, simfilter::DenoiseParams().output_collapse) << msg;
+  EXPECT_LT(rep.mcm_collapse_reading, dp.mcm_collapse) << msg;  // the base check did not fire
+  EXPECT_EQ(rep.mcm_steps, std::vector<int>(static_cast<std::size_t>(dp.passes), 0)) << msg;
+  // The rerun's width is the collapse one: the thin parts read as noise in the estimate too.
+  EXPECT_NEAR(rep.base_sigma_n, dp.collapse_sigma_n_scale * rep.noise, 1e-6 * rep.noise) << msg;
+  EXPECT_EQ(rm.base, "mcm") << msg;
+  EXPECT_EQ(rm.output_collapse_reading, 0.0) << msg;  // the check is off: not read
+  EXPECT_LT(a, kMaxOutputGain * m) << msg;
+  EXPECT_LT(a, kMaxOutputRatio * best_bil) << msg;
+}
+
 
 }  // namespace

@@ -111,6 +111,7 @@ TEST(ThinWalls, DenoiseKeepsTheSheetsApartWhereMcmPullsThemTogether) {
   EXPECT_LT(kept.rms, 0.9 * noisy.rms) << "seed " << seed;
 
   p.thin_walls = false;  // MCM base: both sheets drawn to the middle
+  p.output_collapse = 0.0;
   simfilter::PointCloud off = in;
   const simfilter::DenoiseReport rep_off = simfilter::denoise(off, p);
   EXPECT_EQ(rep_off.wall_gap, 0.0) << "seed " << seed;
@@ -119,6 +120,18 @@ TEST(ThinWalls, DenoiseKeepsTheSheetsApartWhereMcmPullsThemTogether) {
   const Sheets pulled = sheets_of(off, s);
   EXPECT_LT(pulled.separation, 0.25 * kGap) << "seed " << seed;
   EXPECT_GT(pulled.rms, 2.0 * noisy.rms) << "seed " << seed;
+
+  // Without the wall test the output check still sees the sheets pulled together: the first
+  // pass moved the points further than noise can, and it runs again on the bilateral base
+  // (without the gap's cap on its width). Measured: 0.33 of the gap apart.
+  p.output_collapse = simfilter::DenoiseParams().output_collapse;
+  simfilter::PointCloud net = in;
+  const simfilter::DenoiseReport rep_net = simfilter::denoise(net, p);
+  EXPECT_EQ(rep_net.base_reason, "output collapse") << "seed " << seed;
+  EXPECT_GT(rep_net.output_collapse_reading, p.output_collapse) << "seed " << seed;
+  const Sheets caught = sheets_of(net, s);
+  EXPECT_GT(caught.separation, 0.25 * kGap) << "seed " << seed;
+  EXPECT_LT(caught.separation, kept.separation) << "seed " << seed;  // the wall test does better
 }
 
 TEST(ThinWalls, CliAndInfoReportTheWallsAndZeroTurnsTheTestOff) {

@@ -130,6 +130,17 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "the median point more than this x the noise estimate (MCM removed shape, "
                   "such as thin parts pulled together; 0 = off)")
       ->capture_default_str();
+  sub->add_option("--output-collapse", o.params.output_collapse,
+                  "With --base auto: the first pass again, and every later one, on the bilateral "
+                  "base when the first pass on the MCM base moved the median point from input to "
+                  "output more than this x the noise estimate (shape removed and not put back; "
+                  "0 = off)")
+      ->capture_default_str();
+  sub->add_option("--collapse-sigma-n-scale", o.params.collapse_sigma_n_scale,
+                  "Bilateral base chosen by --mcm-collapse or --output-collapse: sigma-n at most "
+                  "this x the noise estimate (the thin parts MCM pulled together also read as "
+                  "noise)")
+      ->capture_default_str();
   sub->add_option("--sigma-scale-stopped", o.params.sigma_scale_stopped,
                   "Factor of the automatic similarity width in a pass whose MCM stopped early")
       ->capture_default_str();
@@ -138,7 +149,8 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "(--base-iterations bilateral steps; keeps walls thinner than the ball, "
                   "which MCM pulls together), or auto (mcm; bilateral in every pass when "
                   "--thin-walls finds walls thinner than the ball, or the first pass's MCM "
-                  "stops early or moves the points further than noise can, --mcm-collapse)")
+                  "stops early or moves the points further than noise can, --mcm-collapse, or the "
+                  "first pass's output does, --output-collapse)")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "mcm", "bilateral"}));
   sub->add_option("--base-iterations", o.params.base_iterations, "Bilateral base: bilateral steps")
@@ -245,6 +257,9 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   if (rep.mcm_collapse_reading > 0)
     s.add("mcm_collapse_reading", "MCM base's median move / noise", rep.mcm_collapse_reading,
           "(x; --mcm-collapse compares)");
+  if (rep.output_collapse_reading > 0)
+    s.add("output_collapse_reading", "first pass's median move / noise",
+          rep.output_collapse_reading, "(x; --output-collapse compares)");
   if (command == "denoise") {
     s.add("thin_walls", "balls holding two sheets", rep.thin_walls, "(share)");
     s.add("wall_gap", "thin walls' gap (0 = none)", rep.wall_gap, "(length)");

@@ -35,9 +35,11 @@ class Run {
  public:
   Run(const ProgressFn& progress, DenoiseReport& report) : progress_(progress), report_(report) {}
 
-  // Report progress of the whole run; throws Cancelled when the callback says so.
-  void tick(const std::string& stage, double fraction) const {
-    if (progress_ && !progress_(stage, std::clamp(fraction, 0.0, 1.0))) throw Cancelled();
+  // Report progress of the whole run; throws Cancelled when the callback says so. Never
+  // backwards: a first pass run again (output_collapse) holds the fraction where it was.
+  void tick(const std::string& stage, double fraction) {
+    done_ = std::max(done_, std::clamp(fraction, 0.0, 1.0));
+    if (progress_ && !progress_(stage, done_)) throw Cancelled();
   }
 
   template <class F>
@@ -58,6 +60,7 @@ class Run {
  private:
   const ProgressFn& progress_;
   DenoiseReport& report_;
+  double done_ = 0.0;
 };
 
 std::unique_ptr<StageBackend> choose_backend(Backend which, const std::string& device,
@@ -148,6 +151,10 @@ void validate(const DenoiseParams& p) {
   if (!(p.mcm_stop >= 0.0) || !std::isfinite(p.mcm_stop)) bad("mcm-stop must be >= 0 (0 = off)");
   if (!(p.mcm_collapse >= 0.0) || !std::isfinite(p.mcm_collapse))
     bad("mcm-collapse must be >= 0 (0 = off)");
+  if (!(p.output_collapse >= 0.0) || !std::isfinite(p.output_collapse))
+    bad("output-collapse must be >= 0 (0 = off)");
+  if (!(p.collapse_sigma_n_scale > 0.0) || !std::isfinite(p.collapse_sigma_n_scale))
+    bad("collapse-sigma-n-scale must be > 0");
   if (!(p.sigma_scale_stopped > 0.0) || !std::isfinite(p.sigma_scale_stopped))
     bad("sigma-scale-stopped must be > 0");
   if (p.base_iterations < 1 || p.base_iterations > 1000)
@@ -328,8 +335,10 @@ struct BaseChoice {
   double input_noise = -1.0;    // estimate_noise of the input, computed once (< 0: not yet)
   bool bilateral = false;       // Auto: thin walls, or the first pass's MCM stopped early
   bool decided = false;
+  bool collapse = false;  // Auto took the bilateral base because MCM removed shape
   const char* reason = "";       // why the passes use the base they use (DenoiseReport)
   double collapse_reading = 0.0;  // first pass's MCM base: median displacement / input_noise
+  double output_reading = 0.0;    // first pass on the MCM base: median input-to-output / input_noise
   // detect_thin_walls of the input (first pass; all 0: not read)
   ThinWalls walls;
 };
@@ -355,6 +364,7 @@ void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p
   r.base_sigma_n = c.first_width;
   r.noise = c.input_noise > 0.0 ? c.input_noise : 0.0;
   r.mcm_collapse_reading = c.collapse_reading;
+  r.output_collapse_reading = c.output_reading;
   r.thin_walls = c.walls.fraction;
   r.wall_gap = thin_walls_found(c) ? c.walls.gap : 0.0;
 }
@@ -398,7 +408,11 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
             choice.first_width = p.base_sigma_n;
           } else {  // the first pass's tree holds the input: reach_isolated reuses it
             if (choice.input_noise < 0.0) choice.input_noise = estimate_noise(tree, sp.radius);
-            choice.first_width = p.base_sigma_n_scale * choice.input_noise;
+            // MCM pulled thin parts together: they read as noise in the estimate as well.
+            choice.first_width =
+                (choice.collapse ? std::min(p.base_sigma_n_scale, p.collapse_sigma_n_scale)
+                                 : p.base_sigma_n_scale) *
+                choice.input_noise;
             // Thin walls: a width that reaches the other sheet averages the two together
             // (bench/quality, punet-walls: on PU-Net casting 1 %, 2.5 x the estimate is 6.7 x
             // the noise).
@@ -424,6 +438,27 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
       f = static_cast<std::uint8_t>((f & ~SF_FLAG_BILATERAL) | SF_FLAG_ISOLATED_MCM);
 }
 
+// After the first pass, Auto on the MCM base: did the pass move the median point from input
+// (b.p*) to output (b.o*) further than noise can? Noise alone: 0.57-0.68 x the estimate on
+// every bench cloud on the MCM base; MCM's shrinkage that the similarity step did not put back
+// reads more (bench/quality, output collapse: PU-Net chair 2 % 0.78). If so, switches the
+// choice to the bilateral base.
+bool output_collapsed(const Buffers& b, const DenoiseParams& p, BaseChoice& choice) {
+  if (p.base != SmoothBase::Auto || choice.bilateral || !(p.output_collapse > 0.0) ||
+      choice.input_noise < 0.0 || b.n == 0)
+    return false;
+  std::vector<float> d(b.n);
+  for (std::size_t k = 0; k < b.n; ++k)
+    d[k] = std::sqrt(sf_dist2(b.ox[k], b.oy[k], b.oz[k], b.px[k], b.py[k], b.pz[k]));
+  const double moved = median(d);
+  if (choice.input_noise > 0.0) choice.output_reading = moved / choice.input_noise;
+  if (!(moved > p.output_collapse * choice.input_noise)) return false;
+  choice.bilateral = true;
+  choice.collapse = true;
+  choice.reason = "output collapse";
+  return true;
+}
+
 // The filter up to the descriptors (and sigma) for one pass: smooth base, the smooth cloud's
 // octree, V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
 // Returns the MCM steps kept (0 for a bilateral base). `last`: the last of several passes.
@@ -438,7 +473,9 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   bool built = false;  // the tree holds b.s* (the base's first step need not rebuild it)
   const bool first_auto = p.base == SmoothBase::Auto && !choice.decided;
   const bool walls = !choice.decided && p.thin_walls && p.base != SmoothBase::Mcm;
-  if (walls || (first_auto && p.mcm_collapse > 0.0)) {
+  // The collapse checks read the input's noise estimate.
+  const bool checks = first_auto && (p.mcm_collapse > 0.0 || p.output_collapse > 0.0);
+  if (walls || checks) {
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
     built = true;
@@ -453,7 +490,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     }
   }
   // The collapse check's noise estimate; reach_isolated and a bilateral base reuse it.
-  if (first_auto && p.mcm_collapse > 0.0 && !choice.bilateral)
+  if (checks && !choice.bilateral)
     run.timed("base_choice", nullptr,
               [&] { choice.input_noise = estimate_noise(tree, sp.radius); });
   if (on_bilateral_base()) {
@@ -471,6 +508,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     const bool collapsed = check && moved > p.mcm_collapse * choice.input_noise;
     if (first_auto && (mcm_stopped || collapsed)) {
       choice.reason = mcm_stopped ? "MCM stopped early" : "MCM collapse";
+      choice.collapse = collapsed;
       // The ball is large against the shape: MCM shrinks it from the second step on. The
       // bilateral base keeps it (bench/quality: PU-Net 5k 44 -> 56 of 60 cells won).
       choice.bilateral = true;
@@ -774,6 +812,18 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
       y[i] = b.oy[k];
       z[i] = b.oz[k];
       ever[i] |= b.flags[k];
+    }
+    if (pass == 0 && output_collapsed(b, params, choice)) {
+      // Again from the input, on the bilateral base (b.p* still hold the input).
+      for (std::size_t k = 0; k < b.n; ++k) {
+        const std::uint32_t i = b.input_index[k];
+        x[i] = b.px[k];
+        y[i] = b.py[k];
+        z[i] = b.pz[k];
+      }
+      std::fill(ever.begin(), ever.end(), std::uint8_t{0});
+      s.report.mcm_steps.clear();
+      pass = -1;
     }
   }
   if (params.reach_isolated)

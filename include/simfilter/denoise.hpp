@@ -77,6 +77,21 @@ struct DenoiseParams {
                               ///< 1.36 (1.702 -> 1.00 of the bilateral); every other cloud on
                               ///< the MCM base 0.63-0.92, the plate at 0.1 % noise 1.11.
                               ///< 0 = off
+  double output_collapse = 0.72;  ///< Auto: when the first pass, on the MCM base, moved the
+                                  ///< median point more than this x the input's noise estimate
+                                  ///< from input to output, the pass is run again on the
+                                  ///< bilateral base, and so is every later one: the filter
+                                  ///< removed shape that the similarity step did not put back.
+                                  ///< bench/quality, output collapse: PU-Net chair 2 % reads
+                                  ///< 0.78 (1.224 -> 0.98 of the bilateral), every other cloud
+                                  ///< on the MCM base 0.46-0.68. 0 = off
+  double collapse_sigma_n_scale = 1.5;  ///< a bilateral base chosen by mcm_collapse or
+                                        ///< output_collapse: the first pass's sigma_n is at
+                                        ///< most this x the noise estimate (the thin parts
+                                        ///< that MCM pulled together read as noise too: 1.10-
+                                        ///< 1.56 x the true noise on the PU-Net chair, 1.00-
+                                        ///< 1.22 on 54 other cells). bench/quality, output
+                                        ///< collapse: chair 1 % 0.981 -> 0.85 of the bilateral
   SmoothBase base = SmoothBase::Auto;  ///< what the smooth base is (bench/quality: Auto wins
                                        ///< 56 of 60 PU-Net cells; the same on 100k)
   int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
@@ -207,7 +222,8 @@ struct DenoiseReport {
   double sigma = 0.0;   ///< similarity width used (last pass), length units
   std::string base;           ///< the smooth base the passes used: "mcm" or "bilateral"
   std::string base_reason;    ///< why: "requested" (DenoiseParams::base), "thin walls", "MCM
-                              ///< stopped early", "MCM collapse" or "MCM kept" (SmoothBase::Auto)
+                              ///< stopped early", "MCM collapse", "output collapse" or "MCM
+                              ///< kept" (SmoothBase::Auto)
   double base_sigma_n = 0.0;  ///< bilateral base: the first pass's normal-offset width, length
                               ///< units; 0 when the passes used MCM
   double noise = 0.0;         ///< the input's noise estimate (estimate_noise), length units, when
@@ -216,6 +232,10 @@ struct DenoiseReport {
   double mcm_collapse_reading = 0.0;  ///< SmoothBase::Auto: the first pass's MCM base moved the
                                       ///< median point this x `noise` (DenoiseParams::
                                       ///< mcm_collapse compares it); 0 = not read
+  double output_collapse_reading = 0.0;  ///< SmoothBase::Auto: the first pass on the MCM base
+                                         ///< moved the median point this x `noise` from input
+                                         ///< to output (DenoiseParams::output_collapse
+                                         ///< compares it); 0 = not read
   int octree_level = 0;
   int passes = 0;              ///< whole-filter passes run (a later pass whose MCM is pure
                                ///< shrinkage from its second step on is not run)
