@@ -366,6 +366,54 @@ INSTANTIATE_TEST_SUITE_P(Shapes, PunetGuard,
                            return std::string(i.param.name);
                          });
 
+// The PU-Net chair at `frac` noise, with the test's own noise: the default run (its progress
+// fractions kept), the run at the same radius with both collapse checks off (the MCM base) and
+// our better bilateral, each with its surface RMSE. `loaded` is false without the data file.
+struct ChairRuns {
+  bool loaded = false;
+  std::string trace;
+  simfilter::DenoiseReport rep, rm;  // default; both checks off
+  double noisy = 0.0, ours = 0.0, mcm = 0.0, bilateral = 0.0;
+  std::vector<double> progress;
+  std::string msg;
+};
+
+ChairRuns run_chair(double frac) {
+  ChairRuns c;
+  PunetCell cell;
+  if (!load_punet("chair", frac, cell)) return c;
+  c.loaded = true;
+  c.trace = "chair " + std::to_string(static_cast<int>(std::lround(100 * frac))) + " %, seed " +
+            std::to_string(cell.seed);
+  const simfilter::PointCloud noisy = simfilter::make_cloud(cell.x, cell.y, cell.z);
+  auto rmse = [&](const simfilter::PointCloud& pc) {
+    return surface_rmse(pc, cell.clean, cell.normal);
+  };
+  simfilter::DenoiseParams dp;
+  dp.backend = simfilter::Backend::Reference;
+  dp.progress = [&](const std::string&, double f) {
+    c.progress.push_back(f);
+    return true;
+  };
+  simfilter::PointCloud ours = noisy, mcm = noisy;
+  c.rep = simfilter::denoise(ours, dp);
+  dp.progress = nullptr;
+  dp.radius = c.rep.radius;
+  dp.mcm_collapse = 0.0;  // both checks off: the MCM base
+  dp.output_collapse = 0.0;
+  c.rm = simfilter::denoise(mcm, dp);
+  c.bilateral = best_bilateral(noisy, c.rep.radius, rmse);
+  c.noisy = rmse(noisy);
+  c.ours = rmse(ours);
+  c.mcm = rmse(mcm);
+  c.msg = "noisy " + std::to_string(c.noisy) + ", denoise " + std::to_string(c.ours) +
+          " (base reading " + std::to_string(c.rep.mcm_collapse_reading) + ", output reading " +
+          std::to_string(c.rep.output_collapse_reading) + "), on the MCM base " +
+          std::to_string(c.mcm) + ", bilateral " + std::to_string(c.bilateral);
+  std::printf("%s: %s\n", c.trace.c_str(), c.msg.c_str());
+  return c;
+}
+
 // Measured by the chair test below, plus slack: the cell is won against the bilateral, by
 // 12 % here (11 % on the bench's noise), where the MCM base lost by 67 %.
 constexpr double kMaxCollapseGain = 0.56;   // default / the MCM base (measured 0.529)
@@ -377,49 +425,33 @@ constexpr double kMaxCollapseRatio = 0.92;  // default / bilateral (measured 0.8
 // Its width is then collapse_sigma_n_scale x the estimate, which reads the thin parts as noise
 // too. Bench: 1.702 -> 0.890 of the bilateral (1.003 at 2.5 x the estimate, 0.981 at 2.25).
 TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
-  PunetCell cell;
-  if (!load_punet("chair", 0.01, cell)) {
+  const ChairRuns c = run_chair(0.01);
+  if (!c.loaded) {
     if (simfilter_test::in_ci()) FAIL() << "missing data file punet-mc5k/chair.xyz";
     GTEST_SKIP() << "data file punet-mc5k/chair.xyz not present";
   }
-  SCOPED_TRACE("chair 1 %, seed " + std::to_string(cell.seed));
-  const simfilter::PointCloud noisy = simfilter::make_cloud(cell.x, cell.y, cell.z);
-  auto rmse = [&](const simfilter::PointCloud& c) {
-    return surface_rmse(c, cell.clean, cell.normal);
-  };
-  simfilter::DenoiseParams dp;
-  dp.backend = simfilter::Backend::Reference;
-  simfilter::PointCloud ours = noisy, mcm = noisy;
-  const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
-  dp.radius = rep.radius;
-  dp.mcm_collapse = 0.0;  // both checks off: the MCM base
-  dp.output_collapse = 0.0;
-  const simfilter::DenoiseReport rm = simfilter::denoise(mcm, dp);
-  const double best_bil = best_bilateral(noisy, rep.radius, rmse);
-  const double a = rmse(ours), m = rmse(mcm);
-  const std::string msg = "noisy " + std::to_string(rmse(noisy)) + ", denoise " +
-                          std::to_string(a) + ", on the MCM base " + std::to_string(m) +
-                          ", bilateral " + std::to_string(best_bil);
-  std::printf("chair 1 %%: %s\n", msg.c_str());
-  ASSERT_FALSE(rep.mcm_steps.empty());
-  ASSERT_FALSE(rm.mcm_steps.empty());
-  EXPECT_EQ(rep.mcm_steps[0], 0) << msg;                 // the bilateral base ran
-  EXPECT_EQ(rm.mcm_steps[0], dp.mcm_iterations) << msg;  // MCM did not stop by itself
-  EXPECT_EQ(rep.base, "bilateral") << msg;
-  EXPECT_EQ(rep.base_reason, "MCM collapse") << msg;
+  SCOPED_TRACE(c.trace);
+  const std::string& msg = c.msg;
+  ASSERT_FALSE(c.rep.mcm_steps.empty());
+  ASSERT_FALSE(c.rm.mcm_steps.empty());
+  EXPECT_EQ(c.rep.mcm_steps[0], 0) << msg;  // the bilateral base ran
+  EXPECT_EQ(c.rm.mcm_steps[0], simfilter::DenoiseParams().mcm_iterations)
+      << msg;  // MCM did not stop by itself
+  EXPECT_EQ(c.rep.base, "bilateral") << msg;
+  EXPECT_EQ(c.rep.base_reason, "MCM collapse") << msg;
   // The reading the check compared (bench: 1.36 on the bench's noise draw).
-  EXPECT_GT(rep.mcm_collapse_reading, simfilter::DenoiseParams().mcm_collapse) << msg;
-  EXPECT_GT(rep.noise, 0.0) << msg;
-  EXPECT_EQ(rm.base, "mcm") << msg;
-  EXPECT_EQ(rm.base_reason, "MCM kept") << msg;
-  EXPECT_EQ(rm.mcm_collapse_reading, 0.0) << msg;  // the check is off
-  EXPECT_LT(a, kMaxCollapseGain * m) << msg;
-  EXPECT_LT(a, kMaxCollapseRatio * best_bil) << msg;
+  EXPECT_GT(c.rep.mcm_collapse_reading, simfilter::DenoiseParams().mcm_collapse) << msg;
+  EXPECT_GT(c.rep.noise, 0.0) << msg;
+  EXPECT_EQ(c.rm.base, "mcm") << msg;
+  EXPECT_EQ(c.rm.base_reason, "MCM kept") << msg;
+  EXPECT_EQ(c.rm.mcm_collapse_reading, 0.0) << msg;  // the check is off
+  EXPECT_LT(c.ours, kMaxCollapseGain * c.mcm) << msg;
+  EXPECT_LT(c.ours, kMaxCollapseRatio * c.bilateral) << msg;
 }
 
 // Measured by the chair 2 % test below, plus slack.
-constexpr double kMaxOutputGain = 0.85;   // default / the MCM base (measured 0.80)
-constexpr double kMaxOutputRatio = 1.01;  // default / bilateral (measured 0.98)
+constexpr double kMaxOutputGain = 0.85;   // default / the MCM base (measured 0.788)
+constexpr double kMaxOutputRatio = 1.01;  // default / bilateral (measured 0.987)
 
 // The PU-Net chair at 2 % noise: MCM neither stops nor moves the median point more than 1.25 x
 // the noise estimate (0.92: its legs and slats are thinner than the noise is deep), but the first
@@ -428,51 +460,29 @@ constexpr double kMaxOutputRatio = 1.01;  // default / bilateral (measured 0.98)
 // the pass again on the bilateral base, at collapse_sigma_n_scale x the estimate. Bench: 1.224 ->
 // 0.979 of the bilateral.
 TEST(PunetCollapse, ChairTwoPercentRerunsOnTheBilateralBaseWhenTheOutputMovedTooFar) {
-  PunetCell cell;
-  if (!load_punet("chair", 0.02, cell)) {
+  const ChairRuns c = run_chair(0.02);
+  if (!c.loaded) {
     if (simfilter_test::in_ci()) FAIL() << "missing data file punet-mc5k/chair.xyz";
     GTEST_SKIP() << "data file punet-mc5k/chair.xyz not present";
   }
-  SCOPED_TRACE("chair 2 %, seed " + std::to_string(cell.seed));
-  const simfilter::PointCloud noisy = simfilter::make_cloud(cell.x, cell.y, cell.z);
-  auto rmse = [&](const simfilter::PointCloud& c) {
-    return surface_rmse(c, cell.clean, cell.normal);
-  };
-  simfilter::DenoiseParams dp;
-  dp.backend = simfilter::Backend::Reference;
-  simfilter::PointCloud ours = noisy, mcm = noisy;
-  std::vector<double> seen;  // progress of the run, whose first pass runs twice
-  dp.progress = [&](const std::string&, double f) {
-    seen.push_back(f);
-    return true;
-  };
-  const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
-  dp.progress = nullptr;
-  ASSERT_FALSE(seen.empty());
-  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end())) << "progress went backwards";
-  EXPECT_EQ(seen.back(), 1.0);
-  dp.radius = rep.radius;
-  dp.output_collapse = 0.0;
-  const simfilter::DenoiseReport rm = simfilter::denoise(mcm, dp);
-  const double best_bil = best_bilateral(noisy, rep.radius, rmse);
-  const double a = rmse(ours), m = rmse(mcm);
-  const std::string msg = "noisy " + std::to_string(rmse(noisy)) + ", denoise " +
-                          std::to_string(a) + " (output reading " +
-                          std::to_string(rep.output_collapse_reading) + ", base reading " +
-                          std::to_string(rep.mcm_collapse_reading) + "), on the MCM base " +
-                          std::to_string(m) + ", bilateral " + std::to_string(best_bil);
-  std::printf("chair 2 %%: %s\n", msg.c_str());
+  SCOPED_TRACE(c.trace);
+  const std::string& msg = c.msg;
+  const simfilter::DenoiseParams dp;
+  const simfilter::DenoiseReport& rep = c.rep;
+  ASSERT_FALSE(c.progress.empty());  // the first pass ran twice: progress held, not reset
+  EXPECT_TRUE(std::is_sorted(c.progress.begin(), c.progress.end())) << "progress went backwards";
+  EXPECT_EQ(c.progress.back(), 1.0);
   EXPECT_EQ(rep.base, "bilateral") << msg;
   EXPECT_EQ(rep.base_reason, "output collapse") << msg;
-  EXPECT_GT(rep.output_collapse_reading, simfilter::DenoiseParams().output_collapse) << msg;
+  EXPECT_GT(rep.output_collapse_reading, dp.output_collapse) << msg;
   EXPECT_LT(rep.mcm_collapse_reading, dp.mcm_collapse) << msg;  // the base check did not fire
   EXPECT_EQ(rep.mcm_steps, std::vector<int>(static_cast<std::size_t>(dp.passes), 0)) << msg;
   // The rerun's width is the collapse one: the thin parts read as noise in the estimate too.
   EXPECT_NEAR(rep.base_sigma_n, dp.collapse_sigma_n_scale * rep.noise, 1e-6 * rep.noise) << msg;
-  EXPECT_EQ(rm.base, "mcm") << msg;
-  EXPECT_EQ(rm.output_collapse_reading, 0.0) << msg;  // the check is off: not read
-  EXPECT_LT(a, kMaxOutputGain * m) << msg;
-  EXPECT_LT(a, kMaxOutputRatio * best_bil) << msg;
+  EXPECT_EQ(c.rm.base, "mcm") << msg;
+  EXPECT_EQ(c.rm.output_collapse_reading, 0.0) << msg;  // the check is off: not read
+  EXPECT_LT(c.ours, kMaxOutputGain * c.mcm) << msg;
+  EXPECT_LT(c.ours, kMaxOutputRatio * c.bilateral) << msg;
 }
 
 
