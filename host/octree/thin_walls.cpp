@@ -5,6 +5,7 @@
 #include <simfilter/octree.hpp>
 
 #include "common/median.hpp"
+#include "common/plane_fit.hpp"
 
 namespace simfilter {
 
@@ -55,19 +56,10 @@ ThinWalls detect_thin_walls(const Octree& tree, float radius) {
     if (m < kMinBall) continue;
     // Heights along the ball's PCA normal (about its centroid, in double: the heights are a
     // small fraction of the coordinates).
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (const std::uint32_t q : ball) c += Eigen::Vector3d(X[q], Y[q], Z[q]);
-    c /= static_cast<double>(m);
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (const std::uint32_t q : ball) {
-      const Eigen::Vector3d d = Eigen::Vector3d(X[q], Y[q], Z[q]) - c;
-      cov += d * d.transpose();
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-    const Eigen::Vector3d nrm = eig.eigenvectors().col(0);
+    const PlaneFit f = fit_plane(X, Y, Z, m, [&](std::size_t j) { return ball[j]; });
     h.clear();
     for (const std::uint32_t q : ball)
-      h.push_back((Eigen::Vector3d(X[q], Y[q], Z[q]) - c).dot(nrm));
+      h.push_back((Eigen::Vector3d(X[q], Y[q], Z[q]) - f.centroid).dot(f.normal));
     std::sort(h.begin(), h.end());
     ++read;
     // The two-group split of the sorted heights with the least within-group sum of squares

@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "common/median.hpp"
+#include "common/plane_fit.hpp"
 #include "common/sf_morton.h"
 #include "pipeline/stages.hpp"
 
@@ -678,22 +679,10 @@ std::size_t reach_isolated(std::vector<float>& x, std::vector<float>& y, std::ve
     near.clear();
     for (const std::uint32_t q : ball) near.emplace_back(sf_dist2(px, py, pz, X[q], Y[q], Z[q]), q);
     std::partial_sort(near.begin(), near.begin() + kNear, near.end());  // ties: slot order
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (std::size_t j = 0; j < kNear; ++j) {
-      const std::uint32_t q = near[j].second;
-      c += Eigen::Vector3d(double(X[q]) - px, double(Y[q]) - py, double(Z[q]) - pz);
-    }
-    c /= double(kNear);
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (std::size_t j = 0; j < kNear; ++j) {
-      const std::uint32_t q = near[j].second;
-      const Eigen::Vector3d d =
-          Eigen::Vector3d(double(X[q]) - px, double(Y[q]) - py, double(Z[q]) - pz) - c;
-      cov += d * d.transpose();
-    }
-    const Eigen::Vector3d n =
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
-    const double h = n.dot(c);  // the plane's offset from the point along its normal
+    const PlaneFit f = fit_plane(X, Y, Z, kNear, [&](std::size_t j) { return near[j].second; },
+                                 Eigen::Vector3d(px, py, pz));
+    const Eigen::Vector3d& n = f.normal;
+    const double h = n.dot(f.centroid);  // the plane's offset from the point along its normal
     if (!(std::fabs(h) <= reach)) continue;
     x[i] = static_cast<float>(px + h * n.x());  // the tree holds copies of the kept points
     y[i] = static_cast<float>(py + h * n.y());
