@@ -91,7 +91,7 @@ struct DenoiseParams {
                                         ///< that MCM pulled together read as noise too: 1.10-
                                         ///< 1.56 x the true noise on the PU-Net chair, 1.00-
                                         ///< 1.22 on 54 other cells). bench/quality, output
-                                        ///< collapse: chair 1 % 0.981 -> 0.85 of the bilateral
+                                        ///< collapse: chair 1 % 0.981 -> 0.890 of the bilateral
   SmoothBase base = SmoothBase::Auto;  ///< what the smooth base is (bench/quality: Auto wins
                                        ///< 56 of 60 PU-Net cells; the same on 100k)
   int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
