@@ -59,7 +59,21 @@ Case make_case(const std::string& name) {
     c.cloud = noisy_cylinder(20000, 0.005f * 1.5f, 5);
   else if (name == "slab")  // thin walls: the bilateral base with its width under their gap
     c.cloud = noisy_slab(8000, 0.02f, 0.02f / 6.f, 7);
-  else if (name == "fandisk")
+  else if (name == "chair") {  // thin parts: the first pass runs again (output_collapse)
+    c.cloud = load_ascii("punet-mc5k/chair.xyz", 1);
+    double big_r = 0.0;  // bounding-sphere radius (load_ascii centred the box)
+    for (std::size_t i = 0; i < c.cloud.size(); ++i)
+      big_r = std::max(big_r, std::sqrt(double(c.cloud.x[i]) * c.cloud.x[i] +
+                                        double(c.cloud.y[i]) * c.cloud.y[i] +
+                                        double(c.cloud.z[i]) * c.cloud.z[i]));
+    std::mt19937 rng(11);
+    std::normal_distribution<float> g(0.f, static_cast<float>(0.02 * big_r));  // 2 %
+    for (std::size_t i = 0; i < c.cloud.size(); ++i) {
+      c.cloud.x[i] += g(rng);
+      c.cloud.y[i] += g(rng);
+      c.cloud.z[i] += g(rng);
+    }
+  } else if (name == "fandisk")
     c.cloud = load_ascii("boulch-pcpnet-shapes/fandisk100k.xyz", 4);
   else
     c.cloud = load_ascii("stanford-bunny-scans/bun000.ply", 2);
@@ -99,6 +113,13 @@ simfilter::DenoiseReport expect_denoise_agrees(const Cloud& cloud, simfilter::De
   // The thin-wall test reads the input on the host, before any stage: the same on both.
   EXPECT_EQ(rr.thin_walls, ro.thin_walls);
   EXPECT_EQ(rr.wall_gap, ro.wall_gap);
+  // The base choice: the same base for the same reason (its readings come from bit-identical
+  // first-pass stages on PoCL).
+  EXPECT_EQ(rr.base, ro.base);
+  EXPECT_EQ(rr.base_reason, ro.base_reason);
+  EXPECT_EQ(rr.noise, ro.noise);
+  EXPECT_NEAR(rr.output_collapse_reading, ro.output_collapse_reading,
+              kClose * rr.radius / std::max(rr.noise, 1e-30));
   if (p.passes == 1) {
     // sigma comes from a median of |<V, n>| over bit-identical MCM and normals; the early MCM
     // stop from medians of bit-identical step displacements.
@@ -127,6 +148,9 @@ TEST_P(EndToEnd, DenoiseAgreesAtDefaults) {
       expect_denoise_agrees(c_.cloud, p, c_.cloud.name + " denoise (defaults)");
   // Only the slab has walls thinner than the ball (and so runs on the bilateral base).
   EXPECT_EQ(r.wall_gap > 0.0, GetParam() == "slab") << r.thin_walls;
+  // Only the chair's first pass is run again, on the bilateral base.
+  EXPECT_EQ(r.base_reason == "output collapse", GetParam() == "chair")
+      << r.base_reason << ", output reading " << r.output_collapse_reading;
 }
 
 // One pass over the 27-cell block (the paper's setting): no pass starts from differing inputs.
@@ -201,6 +225,6 @@ TEST(EndToEndContext, AutoPicksOpenCL) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Clouds, EndToEnd,
-                         ::testing::Values("cube", "cylinder", "fandisk", "bunny", "slab"));
+                         ::testing::Values("cube", "cylinder", "fandisk", "bunny", "slab", "chair"));
 
 }  // namespace
