@@ -232,7 +232,13 @@ int main(int argc, char** argv) {
     const std::size_t n = x0.size();
     StageParams sp;
     sp.radius = estimate_radius(x0.data(), y0.data(), z0.data(), n, p.neighbors);
-    sp.cell_edge = static_cast<float>(static_cast<double>(sp.radius) * p.cell_scale);
+    double d2 = 0.0;  // the bounding-box diagonal, for the automatic cell scale
+    for (const auto* c : {&x0, &y0, &z0}) {
+      const auto mm = std::minmax_element(c->begin(), c->end());
+      d2 += (double(*mm.second) - *mm.first) * (double(*mm.second) - *mm.first);
+    }
+    sp.cell_edge = static_cast<float>(static_cast<double>(sp.radius) *
+                                      cell_scale_for(p, sp.radius, std::sqrt(d2)));
     sp.grid = p.grid;
     sp.search = p.search;
     sp.frame_gap = static_cast<float>(p.frame_gap);

@@ -432,6 +432,35 @@ TEST(PipelineInvariants, GivenBaseSigmaNReplacesTheEstimate) {
   EXPECT_NE(s.out[3].x, s.out[0].x) << "seed " << s.seed;
 }
 
+TEST(PipelineInvariants, AutomaticCellScaleWidensTheBlockOnCloudsSpanningManyBalls) {
+  // cell_scale 0: 1.6 radii once the bounding-box diagonal spans 50 radii, else 1.2, and the
+  // run is then the same, bit for bit, as with that scale given.
+  std::vector<double> x, y, z;
+  noisy_cube(4000, 0.01, 816, x, y, z);  // [-1, 1]^3: diagonal about 3.46
+  double d2 = 0.0;
+  for (const auto* c : {&x, &y, &z}) {
+    const auto mm = std::minmax_element(c->begin(), c->end());
+    d2 += (*mm.second - *mm.first) * (*mm.second - *mm.first);
+  }
+  const double diagonal = std::sqrt(d2);
+  DenoiseParams p = reference_params();
+  p.mcm_iterations = 2;
+  for (const double span : {58.0, 48.0, 12.0}) {  // radii across the diagonal
+    const double r = diagonal / span;
+    p.radius = r;
+    const double want = span >= 50.0 ? 1.6 : 1.2;
+    p.cell_scale = 0.0;
+    PointCloud a = make_cloud(x, y, z), b = make_cloud(x, y, z);
+    const DenoiseReport ra = simfilter::smooth(a, p);
+    p.cell_scale = want;
+    const DenoiseReport rb = simfilter::smooth(b, p);
+    EXPECT_EQ(ra.cell_scale, want) << "radius " << r;
+    EXPECT_EQ(rb.cell_scale, want) << "radius " << r;
+    EXPECT_EQ(a.x, b.x) << "radius " << r;
+    EXPECT_EQ(a.z, b.z) << "radius " << r;
+  }
+}
+
 TEST(PipelineInvariants, CellScaleSetsTheOctreeEdgeNotTheBalls) {
   // The octree cell edge is cell_scale x r: with search 1 a larger scale widens the candidate
   // block (more candidates per point), while the balls (MCM alone) do not depend on it beyond

@@ -195,7 +195,9 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "Candidate block half-width in octree cells (1 = the 27-cell block)")
       ->capture_default_str();
   sub->add_option("--cell-scale", o.params.cell_scale,
-                  "Octree cell edge in radii (>= 1; with --search, the candidate block's size)")
+                  "Octree cell edge in radii (>= 1; with --search, the candidate block's size; "
+                  "0 = 1.6 on a cloud whose bounding-box diagonal spans 50 radii or more, else "
+                  "1.2)")
       ->capture_default_str();
   sub->add_option("--descriptor-value", o.descriptor_value,
                   "What the descriptor samples: v (height of the high-frequency field V) or "
@@ -246,6 +248,7 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
           static_cast<std::uint64_t>(rep.reached));
   s.add("degenerate", "degenerate frames", static_cast<std::uint64_t>(rep.degenerate));
   s.add("radius", "radius", rep.radius, "(length)");
+  if (rep.cell_scale > 0) s.add("cell_scale", "octree cell edge", rep.cell_scale, "(radii)");
   s.add("sigma", "sigma", rep.sigma, "(length)");
   if (!rep.base.empty()) {
     s.add("base", "smooth base", rep.base);

@@ -142,7 +142,8 @@ void validate(const DenoiseParams& p) {
   if (!(p.self_weight >= 0.0) || !std::isfinite(p.self_weight))
     bad("self-weight must be >= 0 (0 = weight 1, as the paper)");
   if (p.search < 0 || p.search > 8) bad("search must be in [0, 8]");
-  if (!(p.cell_scale >= 1.0 && p.cell_scale <= 8.0)) bad("cell-scale must be in [1, 8]");
+  if (!(p.cell_scale == 0.0 || (p.cell_scale >= 1.0 && p.cell_scale <= 8.0)))
+    bad("cell-scale must be 0 (automatic) or in [1, 8]");
   if (!(p.rbf_width > 0.0) || !std::isfinite(p.rbf_width)) bad("rbf-width must be > 0");
   if (p.rbf_samples < 4 || p.rbf_samples > kMaxRbfSamples)
     bad("rbf-samples must be in [4, " + std::to_string(kMaxRbfSamples) + "]");
@@ -208,10 +209,11 @@ void resolve_orientation(const PointCloud& cloud, const ValidPoints& v, NormalOr
   }
 }
 
-StageParams stage_params(const DenoiseParams& p, float radius) {
+StageParams stage_params(const DenoiseParams& p, float radius, double diagonal) {
   StageParams sp;
   sp.radius = radius;
-  sp.cell_edge = static_cast<float>(static_cast<double>(radius) * p.cell_scale);  // >= radius
+  sp.cell_edge = static_cast<float>(static_cast<double>(radius) *
+                                    cell_scale_for(p, radius, diagonal));  // >= radius
   sp.grid = p.grid;
   sp.search = p.search;
   sp.descriptor_value = p.descriptor_value;
@@ -704,6 +706,7 @@ struct Setup {
   std::unique_ptr<StageBackend> backend;
   ValidPoints valid;
   float radius = 0.f;
+  double diagonal = 0.0;  // of the valid points' bounding box
   Clock::time_point start = Clock::now();
 };
 
@@ -720,8 +723,22 @@ void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& 
     s.valid = gather_valid(cloud);
     s.report.invalid = cloud.size() - s.valid.index.size();
     if (s.valid.index.size() >= SF_MIN_BALL) s.radius = choose_radius(s.valid, radius, neighbors);
+    if (!s.valid.x.empty()) {
+      double d2 = 0.0;
+      for (const auto* c : {&s.valid.x, &s.valid.y, &s.valid.z}) {
+        const auto mm = std::minmax_element(c->begin(), c->end());
+        d2 += (double(*mm.second) - *mm.first) * (double(*mm.second) - *mm.first);
+      }
+      s.diagonal = std::sqrt(d2);
+    }
   });
   s.report.radius = s.radius;
+}
+
+// The stage parameters of a run, its cell scale reported.
+StageParams run_stage_params(const DenoiseParams& p, Setup& s) {
+  s.report.cell_scale = cell_scale_for(p, s.radius, s.diagonal);
+  return stage_params(p, s.radius, s.diagonal);
 }
 
 // End of a run: the last stage at 100% (a last chance to cancel), total time.
@@ -751,6 +768,20 @@ void store_positions(PointCloud& cloud, const Setup& s, const Buffers& b,
 }
 
 }  // namespace
+
+// DenoiseParams::cell_scale = 0: the candidate block (2 search + 1 cells a side) is wider on a
+// cloud that spans many balls, and stays narrow where it would reach round much of the shape
+// (bench/quality, cell scale: 1.6 lowers the 100k shapes' RMSE 0.5-5 % and PCPNet 100k's; on
+// PU-Net 5k, 13-32 radii across, it costs 1 %).
+constexpr double kNarrowCellScale = 1.2;
+constexpr double kWideCellScale = 1.6;
+constexpr double kWideBlockSpan = 50.0;  // bounding-box diagonal, in radii
+
+double cell_scale_for(const DenoiseParams& p, double radius, double diagonal) {
+  if (p.cell_scale > 0.0) return p.cell_scale;
+  return diagonal >= kWideBlockSpan * radius ? kWideCellScale : kNarrowCellScale;
+}
+
 }  // namespace pipeline
 
 using namespace pipeline;
@@ -770,7 +801,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   Run run(params.progress, s.report);
   std::vector<float> inx, iny, inz;
   const bool have_normals = input_normals(cloud, s.valid, inx, iny, inz);
-  StageParams sp = stage_params(params, s.radius);
+  StageParams sp = run_stage_params(params, s);
   resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
   if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
 
@@ -853,7 +884,7 @@ DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
         params.progress);
   if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
-  const StageParams sp = stage_params(params, s.radius);
+  const StageParams sp = run_stage_params(params, s);
   Octree tree;
   Buffers b;
   load_positions(b, s.valid.x, s.valid.y, s.valid.z, {}, {}, {});
@@ -946,7 +977,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   Run run(params.progress, s.report);
   std::vector<float> inx, iny, inz;
   const bool have_normals = input_normals(cloud, s.valid, inx, iny, inz);
-  StageParams sp = stage_params(params, s.radius);
+  StageParams sp = run_stage_params(params, s);
   resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
   if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
   Octree tree;

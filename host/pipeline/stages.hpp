@@ -36,6 +36,10 @@ namespace simfilter::pipeline {
 
 /// Parameters of the stages in the form the backends use them (float32, lengths in the cloud's
 /// units). Filled by the orchestration from DenoiseParams / BilateralParams.
+// The octree cell edge in radii for a run: DenoiseParams::cell_scale, or when that is 0 the
+// automatic choice by the cloud's bounding-box diagonal (denoise.cpp).
+double cell_scale_for(const DenoiseParams& p, double radius, double diagonal);
+
 struct StageParams {
   float radius = 0.f;     ///< ball radius r
   float cell_edge = 0.f;  ///< octree cell edge the pipeline builds with (>= radius)

@@ -143,9 +143,13 @@ struct DenoiseParams {
                              ///< cylinder; at rbf_width 0.5, 0.5 and 2 within 0.2 % of 1)
   int search = 2;            ///< candidate block half-width, in cells (1 = the 27-cell block;
                              ///< bench/quality: 2 lowers the cube's RMSE 4%, at little cost)
-  double cell_scale = 1.2;   ///< octree cell edge, in radii (>= 1): with `search`, the size of
+  double cell_scale = 0.0;   ///< octree cell edge, in radii (>= 1): with `search`, the size of
                              ///< the candidate block (bench/throughput: 1.0 is faster but 1.7%
-                             ///< worse on the 100k cube and cylinder)
+                             ///< worse on the 100k cube and cylinder than 1.2). 0 = automatic:
+                             ///< 1.6 on a cloud whose bounding-box diagonal spans 50 radii or
+                             ///< more, else 1.2 (bench/quality, cell scale: 1.6 lowers the 100k
+                             ///< shapes' RMSE by 0.5-5 % and PCPNet 100k's, for 4 % more time;
+                             ///< on PU-Net 5k, 13-32 radii across, the wider block costs 1 %)
   DescriptorValue descriptor_value = DescriptorValue::HeightOfV;    ///< what the nodes sample
   Interpolation interpolation = Interpolation::NormalizedGaussian;  ///< samples -> nodes
   double rbf_width = 0.4;   ///< interpolation kernel width, in grid spacings (2r / grid)
@@ -219,6 +223,7 @@ struct DenoiseReport {
   std::string device;   ///< OpenCL device name, empty for the reference
   std::string notice;   ///< one line on how the backend was chosen (Auto fell back), or empty
   double radius = 0.0;  ///< ball radius used, length units
+  double cell_scale = 0.0;  ///< octree cell edge used, in radii (DenoiseParams::cell_scale)
   double sigma = 0.0;   ///< similarity width used (last pass), length units
   std::string base;           ///< the smooth base the passes used: "mcm" or "bilateral"
   std::string base_reason;    ///< why: "requested" (DenoiseParams::base), "thin walls", "MCM
