@@ -372,13 +372,13 @@ void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p
   r.wall_gap = thin_walls_found(c) ? c.walls.gap : 0.0;
 }
 
-// Median distance from each point's input position to its smooth base position.
-double median_displacement(const Buffers& b) {
-  std::vector<float> d(b.n);
-  for (std::size_t k = 0; k < b.n; ++k)
-    d[k] = std::sqrt((b.px[k] - b.sx[k]) * (b.px[k] - b.sx[k]) +
-                     (b.py[k] - b.sy[k]) * (b.py[k] - b.sy[k]) +
-                     (b.pz[k] - b.sz[k]) * (b.pz[k] - b.sz[k]));
+// Median distance between the points of two position sets of the same size and order.
+double median_distance(const std::vector<float>& ax, const std::vector<float>& ay,
+                       const std::vector<float>& az, const std::vector<float>& bx,
+                       const std::vector<float>& by, const std::vector<float>& bz) {
+  std::vector<float> d(ax.size());
+  for (std::size_t k = 0; k < d.size(); ++k)
+    d[k] = std::sqrt(sf_dist2(ax[k], ay[k], az[k], bx[k], by[k], bz[k]));
   return median(d);
 }
 
@@ -450,10 +450,7 @@ bool output_collapsed(const Buffers& b, const DenoiseParams& p, BaseChoice& choi
   if (p.base != SmoothBase::Auto || choice.bilateral || !(p.output_collapse > 0.0) ||
       choice.input_noise < 0.0 || b.n == 0)
     return false;
-  std::vector<float> d(b.n);
-  for (std::size_t k = 0; k < b.n; ++k)
-    d[k] = std::sqrt(sf_dist2(b.ox[k], b.oy[k], b.oz[k], b.px[k], b.py[k], b.pz[k]));
-  const double moved = median(d);
+  const double moved = median_distance(b.ox, b.oy, b.oz, b.px, b.py, b.pz);
   if (choice.input_noise > 0.0) choice.output_reading = moved / choice.input_noise;
   if (!(moved > p.output_collapse * choice.input_noise)) return false;
   choice.bilateral = true;
@@ -506,7 +503,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     // alone moves a point by 0.674 of its deviation at the median; thin parts pulled
     // together read more). bench/quality, collapse: PU-Net chair 1 % 1.36 x the estimate.
     const bool check = first_auto && p.mcm_collapse > 0.0 && !mcm_stopped;
-    const double moved = check ? median_displacement(b) : 0.0;
+    const double moved = check ? median_distance(b.px, b.py, b.pz, b.sx, b.sy, b.sz) : 0.0;
     if (check && choice.input_noise > 0.0) choice.collapse_reading = moved / choice.input_noise;
     const bool collapsed = check && moved > p.mcm_collapse * choice.input_noise;
     if (first_auto && (mcm_stopped || collapsed)) {
