@@ -233,7 +233,7 @@ Summary info_summary(const std::string& path, const PointCloud& c, std::size_t s
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(oct.grid().level));
   s.add("octree_cells", "octree cells (non-empty)", static_cast<std::uint64_t>(oct.num_cells()));
   s.add("octree_largest_cell", "octree largest cell (points)", static_cast<std::uint64_t>(largest));
-  // What `denoise --base-sigma-n` would be a multiple of (the automatic width: 2.5 x).
+  // What `denoise --base-sigma-n` would be a multiple of (the automatic width: 2.25 x).
   s.add("noise", "noise (estimated, quadric fits)", estimate_noise(oct, r30), "units");
   // Walls thinner than the ball at k = 30: denoise takes the bilateral base over 0.1.
   const ThinWalls walls = detect_thin_walls(oct, r30);

@@ -93,7 +93,7 @@ struct DenoiseParams {
                                         ///< 1.22 on 54 other cells). bench/quality, output
                                         ///< collapse: chair 1 % 0.981 -> 0.890 of the bilateral
   SmoothBase base = SmoothBase::Auto;  ///< what the smooth base is (bench/quality: Auto wins
-                                       ///< 56 of 60 PU-Net cells; the same on 100k)
+                                       ///< 59 of 60 PU-Net cells; the same on 100k)
   int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
                             ///< passes beat 2 steps)
   double base_sigma_n_scale = 2.25;  ///< bilateral base: the first pass's sigma_n = scale x
@@ -107,9 +107,9 @@ struct DenoiseParams {
   double base_sigma_n = 0.0;  ///< bilateral base: the first pass's sigma_n, length units, when
                               ///< the noise is known (later passes scale it as above);
                               ///< 0 = base_sigma_n_scale x the estimate above
-                              ///< (bench/quality, punet-known: 2-2.5 x the noise's standard
-                              ///< deviation wins 57 of 60 PU-Net 5k cells, geometric-mean ratio
-                              ///< 0.823-0.826, against 56 and 0.833 with the estimate)
+                              ///< (bench/quality, punet-known2: 2-2.5 x the noise's standard
+                              ///< deviation on the bilateral base wins 59 of 60 PU-Net 5k cells,
+                              ///< geometric-mean ratio 0.806-0.808; 1.5 x wins 60, at 0.849)
   int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
   double sigma_scale = 0.4;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
