@@ -114,11 +114,12 @@ struct DenoiseParams {
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
   double sigma_scale = 0.4;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
                              ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
-                             ///< 100k cube and cylinder against 0.5; with reach_isolated,
-                             ///< sigma-reach: 0.4 is within 1.1 / 0.1 / 5.8 / 3.3 % of the
-                             ///< swept minimum on cube / cylinder / sphere / plate, where 0.325
-                             ///< left the sphere 11.5 % above it; edges +2.9 % / +2.2 % on
-                             ///< cube / cylinder; a one-pass run uses sigma_scale_single)
+                             ///< 100k cube and cylinder against 0.5; at the automatic cell
+                             ///< scale 0.4 is +1.1 / +0.4 / +13.6 / +5.1 % above the swept
+                             ///< minimum on cube / cylinder / sphere / plate: the sphere's
+                             ///< minimum is a plain average, sigma -> inf, and no factor puts
+                             ///< both sphere and plate within 10 %; a one-pass run uses
+                             ///< sigma_scale_single)
   double sigma_scale_last = 1.0;     ///< sigma_scale of the last pass when passes > 1 (it sees
                                      ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
                                      ///< edges-last: 100k cube 1.956 / 3.729 against 2.029 / 4.040
