@@ -843,6 +843,17 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
       pass = -1;
     }
   }
+  s.report.octree_level = tree.grid().level;
+  s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
+  // The passes' buffers (about 150 B/pt) and tree are done with unless a dump reads them:
+  // freed, reach_isolated's own tree over the outputs no longer adds to the run's peak
+  // (bench/throughput: 1e6 block 420 -> 332 MB, as without reach_isolated).
+  const bool dumping = dump.smooth || dump.height || dump.normal || dump.tangent ||
+                       dump.descriptor || dump.weight_sum || dump.candidates;
+  if (!dumping) {
+    b = Buffers();
+    tree = Octree();
+  }
   if (params.reach_isolated)
     run.timed("isolated", nullptr, [&] {
       if (count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM) == 0) return;
@@ -860,9 +871,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     });
   s.report.sigma = sp.sigma;
   report_choice(s.report, choice, params);
-  s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
-  s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);
   finish(s, params.progress, "similarity");  // the cloud is still unchanged here
   for (std::size_t k = 0; k < s.valid.index.size(); ++k) {
     const std::uint32_t i = s.valid.index[k];
@@ -870,7 +879,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     cloud.y[i] = y[k];
     cloud.z[i] = z[k];
   }
-  write_dump(cloud, b, s.valid, dump);
+  if (dumping) write_dump(cloud, b, s.valid, dump);
   return s.report;
 }
 
