@@ -15,8 +15,8 @@
 
 namespace {
 
-using simfilter::Octree;
 using simfilter::estimate_noise;
+using simfilter::Octree;
 
 struct Points {
   std::vector<float> x, y, z;

@@ -225,6 +225,7 @@ TEST(EndToEndContext, AutoPicksOpenCL) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Clouds, EndToEnd,
-                         ::testing::Values("cube", "cylinder", "fandisk", "bunny", "slab", "chair"));
+                         ::testing::Values("cube", "cylinder", "fandisk", "bunny", "slab",
+                                           "chair"));
 
 }  // namespace

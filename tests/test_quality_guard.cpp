@@ -485,5 +485,4 @@ TEST(PunetCollapse, ChairTwoPercentRerunsOnTheBilateralBaseWhenTheOutputMovedToo
   EXPECT_LT(c.ours, kMaxOutputRatio * c.bilateral) << msg;
 }
 
-
 }  // namespace

@@ -25,10 +25,10 @@ class App;
 
 namespace simfilter::cli {
 
-void register_info(CLI::App& app, CliContext& ctx);     ///< simfilter info FILE
-void register_convert(CLI::App& app, CliContext& ctx);  ///< simfilter convert IN OUT
-void register_denoise(CLI::App& app, CliContext& ctx);  ///< simfilter denoise IN -o OUT
-void register_devices(CLI::App& app, CliContext& ctx);  ///< simfilter devices
+void register_info(CLI::App& app, CliContext& ctx);        ///< simfilter info FILE
+void register_convert(CLI::App& app, CliContext& ctx);     ///< simfilter convert IN OUT
+void register_denoise(CLI::App& app, CliContext& ctx);     ///< simfilter denoise IN -o OUT
+void register_devices(CLI::App& app, CliContext& ctx);     ///< simfilter devices
 void register_smooth(CLI::App& app, CliContext& ctx);      ///< simfilter smooth IN -o OUT
 void register_bilateral(CLI::App& app, CliContext& ctx);   ///< simfilter bilateral IN -o OUT
 void register_similarity(CLI::App& app, CliContext& ctx);  ///< simfilter similarity IN --point I

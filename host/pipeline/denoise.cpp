@@ -338,10 +338,10 @@ struct BaseChoice {
   double input_noise = -1.0;    // estimate_noise of the input, computed once (< 0: not yet)
   bool bilateral = false;       // Auto: thin walls, or the first pass's MCM stopped early
   bool decided = false;
-  bool collapse = false;  // Auto took the bilateral base because MCM removed shape
-  const char* reason = "";       // why the passes use the base they use (DenoiseReport)
+  bool collapse = false;          // Auto took the bilateral base because MCM removed shape
+  const char* reason = "";        // why the passes use the base they use (DenoiseReport)
   double collapse_reading = 0.0;  // first pass's MCM base: median displacement / input_noise
-  double output_reading = 0.0;    // first pass on the MCM base: median input-to-output / input_noise
+  double output_reading = 0.0;  // first pass on the MCM base: median input-to-output / input_noise
   // detect_thin_walls of the input (first pass; all 0: not read)
   ThinWalls walls;
 };
@@ -678,8 +678,8 @@ std::size_t reach_isolated(std::vector<float>& x, std::vector<float>& y, std::ve
     near.clear();
     for (const std::uint32_t q : ball) near.emplace_back(sf_dist2(px, py, pz, X[q], Y[q], Z[q]), q);
     std::partial_sort(near.begin(), near.begin() + kNear, near.end());  // ties: slot order
-    const PlaneFit f = fit_plane(X, Y, Z, kNear, [&](std::size_t j) { return near[j].second; },
-                                 Eigen::Vector3d(px, py, pz));
+    const PlaneFit f = fit_plane(
+        X, Y, Z, kNear, [&](std::size_t j) { return near[j].second; }, Eigen::Vector3d(px, py, pz));
     const Eigen::Vector3d& n = f.normal;
     const double h = n.dot(f.centroid);  // the plane's offset from the point along its normal
     if (!(std::fabs(h) <= reach)) continue;

@@ -12,7 +12,16 @@ namespace simfilter {
 
 /// Scalar types a per-point property can have in a file.
 enum class ScalarType : std::uint8_t {
-  Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Float32, Float64
+  Int8,
+  UInt8,
+  Int16,
+  UInt16,
+  Int32,
+  UInt32,
+  Int64,
+  UInt64,
+  Float32,
+  Float64
 };
 
 std::size_t scalar_size(ScalarType t);
@@ -31,8 +40,14 @@ struct Attribute {
   double get(std::size_t i) const;
   /// Store v at point i, converted to the column's type.
   void set(std::size_t i, double v);
-  template <class T> T* data() { return reinterpret_cast<T*>(bytes.data()); }
-  template <class T> const T* data() const { return reinterpret_cast<const T*>(bytes.data()); }
+  template <class T>
+  T* data() {
+    return reinterpret_cast<T*>(bytes.data());
+  }
+  template <class T>
+  const T* data() const {
+    return reinterpret_cast<const T*>(bytes.data());
+  }
 };
 
 /// File formats simfilter reads and writes.
@@ -66,9 +81,9 @@ struct SourceCoords {
 /// it is kept, never used as a neighbour, and written back unchanged.
 struct PointCloud {
   std::array<double, 3> origin{0.0, 0.0, 0.0};
-  std::vector<float> x, y, z;          ///< position - origin
-  std::vector<Attribute> attributes;   ///< every other per-point property, in file order
-  std::shared_ptr<SourceCoords> source; ///< may be null (e.g. a cloud built in memory)
+  std::vector<float> x, y, z;            ///< position - origin
+  std::vector<Attribute> attributes;     ///< every other per-point property, in file order
+  std::shared_ptr<SourceCoords> source;  ///< may be null (e.g. a cloud built in memory)
   FileMeta meta;
 
   std::size_t size() const { return x.size(); }

@@ -58,25 +58,25 @@ using ProgressFn = std::function<bool(const std::string& stage, double fraction)
 
 /// Every parameter of the filter, with its unit and default.
 struct DenoiseParams {
-  double radius = 0.0;     ///< ball radius, input length units; 0 = estimate from `neighbors`
-  int neighbors = 30;      ///< mean ball count for the automatic radius (paper section 7.2)
-  int mcm_iterations = 8;  ///< MCM projection steps for the smooth base
-                           ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
-  double mcm_stop = 0.8;   ///< end MCM early when step t >= 3 moves the points (median) more
-                           ///< than mcm_stop x step t-1 (and more than 10 % of the first
-                           ///< step): the motion has turned from removing noise to shrinking
-                           ///< the shape; the positions after step t-2 are kept.
-                           ///< 0 = always mcm_iterations steps. (bench/quality: PU-Net 5k
-                           ///< cells won against bilateral from 1 to 56 of 60 with base Auto;
-                           ///< the 100k synthetic shapes at 0.25-1 % noise never stop)
+  double radius = 0.0;         ///< ball radius, input length units; 0 = estimate from `neighbors`
+  int neighbors = 30;          ///< mean ball count for the automatic radius (paper section 7.2)
+  int mcm_iterations = 8;      ///< MCM projection steps for the smooth base
+                               ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
+  double mcm_stop = 0.8;       ///< end MCM early when step t >= 3 moves the points (median) more
+                               ///< than mcm_stop x step t-1 (and more than 10 % of the first
+                               ///< step): the motion has turned from removing noise to shrinking
+                               ///< the shape; the positions after step t-2 are kept.
+                               ///< 0 = always mcm_iterations steps. (bench/quality: PU-Net 5k
+                               ///< cells won against bilateral from 1 to 56 of 60 with base Auto;
+                               ///< the 100k synthetic shapes at 0.25-1 % noise never stop)
   double mcm_collapse = 1.25;  ///< Auto: when the first pass's MCM base (not stopped early)
-                              ///< moved the median point more than this x the input's noise
-                              ///< estimate, the bilateral base in every pass: MCM removed
-                              ///< shape (noise alone moves a point by 0.674 of its deviation at
-                              ///< the median). bench/quality, collapse: PU-Net chair 1 % reads
-                              ///< 1.36 (1.702 -> 1.00 of the bilateral); every other cloud on
-                              ///< the MCM base 0.63-0.92, the plate at 0.1 % noise 1.11.
-                              ///< 0 = off
+                               ///< moved the median point more than this x the input's noise
+                               ///< estimate, the bilateral base in every pass: MCM removed
+                               ///< shape (noise alone moves a point by 0.674 of its deviation at
+                               ///< the median). bench/quality, collapse: PU-Net chair 1 % reads
+                               ///< 1.36 (1.702 -> 1.00 of the bilateral); every other cloud on
+                               ///< the MCM base 0.63-0.92, the plate at 0.1 % noise 1.11.
+                               ///< 0 = off
   double output_collapse = 0.72;  ///< Auto: when the first pass, on the MCM base, moved the
                                   ///< median point more than this x the input's noise estimate
                                   ///< from input to output, the pass is run again on the
@@ -92,8 +92,8 @@ struct DenoiseParams {
                                         ///< 1.56 x the true noise on the PU-Net chair, 1.00-
                                         ///< 1.22 on 54 other cells). bench/quality, output
                                         ///< collapse: chair 1 % 0.981 -> 0.890 of the bilateral
-  SmoothBase base = SmoothBase::Auto;  ///< what the smooth base is (bench/quality: Auto wins
-                                       ///< 59 of 60 PU-Net cells; the same on 100k)
+  SmoothBase base = SmoothBase::Auto;   ///< what the smooth base is (bench/quality: Auto wins
+                                        ///< 59 of 60 PU-Net cells; the same on 100k)
   int base_iterations = 1;  ///< bilateral base: bilateral steps (bench/quality: 1 step and 2
                             ///< passes beat 2 steps)
   double base_sigma_n_scale = 2.25;  ///< bilateral base: the first pass's sigma_n = scale x
@@ -110,20 +110,20 @@ struct DenoiseParams {
                               ///< (bench/quality, punet-known2: 2-2.5 x the noise's standard
                               ///< deviation on the bilateral base wins 59 of 60 PU-Net 5k cells,
                               ///< geometric-mean ratio 0.806-0.808; 1.5 x wins 60, at 0.849)
-  int grid = 4;                     ///< descriptor is grid x grid nodes over [-r, r]^2
+  int grid = 4;               ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
-  double sigma_scale = 0.4;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
-                             ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
-                             ///< 100k cube and cylinder against 0.5; at the automatic cell
-                             ///< scale 0.4 is +1.1 / +0.4 / +13.6 / +5.1 % above the swept
-                             ///< minimum on cube / cylinder / sphere / plate: the sphere's
-                             ///< minimum is a plain average, sigma -> inf, and no factor puts
-                             ///< both sphere and plate within 10 %; a one-pass run uses
-                             ///< sigma_scale_single)
-  double sigma_scale_last = 1.0;     ///< sigma_scale of the last pass when passes > 1 (it sees
-                                     ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
-                                     ///< edges-last: 100k cube 1.956 / 3.729 against 2.029 / 4.040
-                                     ///< with 0.5 in both passes; PU-Net 56 of 60 as before)
+  double sigma_scale = 0.4;   ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
+                              ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
+                              ///< 100k cube and cylinder against 0.5; at the automatic cell
+                              ///< scale 0.4 is +1.1 / +0.4 / +13.6 / +5.1 % above the swept
+                              ///< minimum on cube / cylinder / sphere / plate: the sphere's
+                              ///< minimum is a plain average, sigma -> inf, and no factor puts
+                              ///< both sphere and plate within 10 %; a one-pass run uses
+                              ///< sigma_scale_single)
+  double sigma_scale_last = 1.0;    ///< sigma_scale of the last pass when passes > 1 (it sees
+                                    ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
+                                    ///< edges-last: 100k cube 1.956 / 3.729 against 2.029 / 4.040
+                                    ///< with 0.5 in both passes; PU-Net 56 of 60 as before)
   double sigma_scale_single = 0.5;  ///< sigma_scale of a run with passes = 1, which must keep
                                     ///< the edges and smooth the flats in one go; 0 = sigma_scale
                                     ///< (bench/quality, onepass: 100k cube 2.165 against 2.582 at
@@ -132,9 +132,9 @@ struct DenoiseParams {
                                         ///< it is the last of several; 0 = sigma_scale
                                         ///< (bench/quality, sigma-base: PU-Net 5k, nearly all
                                         ///< on that base, loses 3 cells at 0.3)
-  double sigma_scale_stopped = 0.2;  ///< sigma_scale of a pass whose MCM stopped early (V then
-                                     ///< also holds shrinkage; bench/quality, MCM base: PU-Net
-                                     ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
+  double sigma_scale_stopped = 0.2;     ///< sigma_scale of a pass whose MCM stopped early (V then
+                                        ///< also holds shrinkage; bench/quality, MCM base: PU-Net
+                                        ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
   double self_weight = 1.0;  ///< similarity weight of the point itself among its candidates:
                              ///< > 0 = self_weight x the largest weight of its other candidates
                              ///< (non-local means' usual choice; 1 when all those weights are
@@ -169,15 +169,15 @@ struct DenoiseParams {
                            ///< costs the cube and cylinder 5-6% RMSE, hence off)
   NormalOrientation orientation = NormalOrientation::Auto;  ///< sign convention of normals
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
-  int passes = 2;                   ///< whole-filter passes (>1: sigma re-estimated each pass;
-                                    ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
+  int passes = 2;              ///< whole-filter passes (>1: sigma re-estimated each pass;
+                               ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
   bool reach_isolated = true;  ///< after the passes, move each isolated point (fewer than 4 in
                                ///< its ball at some stage, so left where it was: a noise tail
                                ///< more than about a radius off the surface) onto the plane of
                                ///< its 16 nearest filtered points, when that plane lies within 2
                                ///< radii and 8 x the input's noise estimate (further: a point of
-                               ///< its own, a wire or a stray return, kept). bench/quality: 0.2-0.9 %
-                               ///< of the 100k shapes' points at 0.5 % noise held 40-60 % of the
+                               ///< its own, a wire or a stray return, kept). bench/quality: 0.2-0.9
+                               ///< % of the 100k shapes' points at 0.5 % noise held 40-60 % of the
                                ///< squared error (defaults-reach: cube 1.962 / 3.705 -> 1.463 /
                                ///< 2.985 surface / edge, sphere 2.501 -> 0.944)
   bool thin_walls = true;  ///< look for walls thinner than the ball (detect_thin_walls on the
@@ -220,12 +220,12 @@ struct StageTime {
 
 /// What a run did.
 struct DenoiseReport {
-  std::string backend;  ///< "reference" or "opencl"
-  std::string device;   ///< OpenCL device name, empty for the reference
-  std::string notice;   ///< one line on how the backend was chosen (Auto fell back), or empty
-  double radius = 0.0;  ///< ball radius used, length units
-  double cell_scale = 0.0;  ///< octree cell edge used, in radii (DenoiseParams::cell_scale)
-  double sigma = 0.0;   ///< similarity width used (last pass), length units
+  std::string backend;        ///< "reference" or "opencl"
+  std::string device;         ///< OpenCL device name, empty for the reference
+  std::string notice;         ///< one line on how the backend was chosen (Auto fell back), or empty
+  double radius = 0.0;        ///< ball radius used, length units
+  double cell_scale = 0.0;    ///< octree cell edge used, in radii (DenoiseParams::cell_scale)
+  double sigma = 0.0;         ///< similarity width used (last pass), length units
   std::string base;           ///< the smooth base the passes used: "mcm" or "bilateral"
   std::string base_reason;    ///< why: "requested" (DenoiseParams::base), "thin walls", "MCM
                               ///< stopped early", "MCM collapse", "output collapse" or "MCM
@@ -235,9 +235,9 @@ struct DenoiseReport {
   double noise = 0.0;         ///< the input's noise estimate (estimate_noise), length units, when
                               ///< the run needed it (bilateral base, collapse check, isolated
                               ///< points); 0 = not computed
-  double mcm_collapse_reading = 0.0;  ///< SmoothBase::Auto: the first pass's MCM base moved the
-                                      ///< median point this x `noise` (DenoiseParams::
-                                      ///< mcm_collapse compares it); 0 = not read
+  double mcm_collapse_reading = 0.0;     ///< SmoothBase::Auto: the first pass's MCM base moved the
+                                         ///< median point this x `noise` (DenoiseParams::
+                                         ///< mcm_collapse compares it); 0 = not read
   double output_collapse_reading = 0.0;  ///< SmoothBase::Auto: the first pass on the MCM base
                                          ///< moved the median point this x `noise` from input
                                          ///< to output (DenoiseParams::output_collapse
