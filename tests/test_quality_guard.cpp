@@ -373,6 +373,7 @@ struct ChairRuns {
   bool loaded = false;
   std::string trace;
   simfilter::DenoiseReport rep, rm;  // default; both checks off
+  simfilter::DenoiseReport sim;      // similarity_to (default parameters) of point 0
   double noisy = 0.0, ours = 0.0, mcm = 0.0, bilateral = 0.0;
   std::vector<double> progress;
   std::string msg;
@@ -398,6 +399,7 @@ ChairRuns run_chair(double frac) {
   simfilter::PointCloud ours = noisy, mcm = noisy;
   c.rep = simfilter::denoise(ours, dp);
   dp.progress = nullptr;
+  (void)simfilter::similarity_to(noisy, 0, dp, &c.sim);
   dp.radius = c.rep.radius;
   dp.mcm_collapse = 0.0;  // both checks off: the MCM base
   dp.output_collapse = 0.0;
@@ -445,6 +447,8 @@ TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
   EXPECT_EQ(c.rm.base, "mcm") << msg;
   EXPECT_EQ(c.rm.base_reason, "MCM kept") << msg;
   EXPECT_EQ(c.rm.mcm_collapse_reading, 0.0) << msg;  // the check is off
+  EXPECT_EQ(c.sim.base, c.rep.base) << msg;  // similarity_to takes the same base
+  EXPECT_EQ(c.sim.base_reason, c.rep.base_reason) << msg;
   EXPECT_LT(c.ours, kMaxCollapseGain * c.mcm) << msg;
   EXPECT_LT(c.ours, kMaxCollapseRatio * c.bilateral) << msg;
 }
@@ -481,6 +485,11 @@ TEST(PunetCollapse, ChairTwoPercentRerunsOnTheBilateralBaseWhenTheOutputMovedToo
   EXPECT_NEAR(rep.base_sigma_n, dp.collapse_sigma_n_scale * rep.noise, 1e-6 * rep.noise) << msg;
   EXPECT_EQ(c.rm.base, "mcm") << msg;
   EXPECT_EQ(c.rm.output_collapse_reading, 0.0) << msg;  // the check is off: not read
+  // similarity_to (the Fig. 6 map) reads the descriptors of the base denoise filters with.
+  EXPECT_EQ(c.sim.base, rep.base) << msg;
+  EXPECT_EQ(c.sim.base_reason, rep.base_reason) << msg;
+  EXPECT_EQ(c.sim.output_collapse_reading, rep.output_collapse_reading) << msg;
+  EXPECT_EQ(c.sim.base_sigma_n, rep.base_sigma_n) << msg;
   EXPECT_LT(c.ours, kMaxOutputGain * c.mcm) << msg;
   EXPECT_LT(c.ours, kMaxOutputRatio * c.bilateral) << msg;
 }

@@ -990,7 +990,18 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   Buffers b;
   load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
   BaseChoice choice;
-  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.95, choice, false);  // first pass
+  run_analysis(run, *s.backend, tree, b, sp, params, 0.05, 0.5, choice, false);  // first pass
+  // As denoise: the first pass again on the bilateral base when its output moved further from
+  // the input than noise can (output_collapse), so that the descriptors are those it filters.
+  if (params.base == SmoothBase::Auto && !choice.bilateral && params.output_collapse > 0.0) {
+    for (auto* v : {&b.ox, &b.oy, &b.oz, &b.wsum}) v->assign(b.n, 0.f);
+    b.ncand.assign(b.n, 0);
+    run.timed("similarity", s.backend.get(), [&] { s.backend->similarity(tree, sp, b); });
+    if (output_collapsed(b, params, choice)) {
+      load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
+      run_analysis(run, *s.backend, tree, b, sp, params, 0.5, 0.95, choice, false);
+    }
+  }
   // Same distance and weight as the similarity stage: d2 = |P(p) - P(q)|^2 / G^2.
   const std::size_t gg = static_cast<std::size_t>(b.grid) * static_cast<std::size_t>(b.grid);
   std::size_t kp = b.n;

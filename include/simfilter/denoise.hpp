@@ -282,7 +282,9 @@ DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params = {});
 /// The bilateral baseline.
 DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params = {});
 
-/// Similarity of every point to point `index` (exp(-d2/sigma^2), in [0, 1]), as in Fig. 6.
+/// Similarity of every point to point `index` (exp(-d2/sigma^2), in [0, 1]), as in Fig. 6: the
+/// descriptors and sigma of denoise's first pass, on the base denoise takes (with base Auto and
+/// output_collapse, that check runs one similarity stage to decide it).
 std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
                                  const DenoiseParams& params = {}, DenoiseReport* report = nullptr);
 
