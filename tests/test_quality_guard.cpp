@@ -447,7 +447,7 @@ TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
   EXPECT_EQ(c.rm.base, "mcm") << msg;
   EXPECT_EQ(c.rm.base_reason, "MCM kept") << msg;
   EXPECT_EQ(c.rm.mcm_collapse_reading, 0.0) << msg;  // the check is off
-  EXPECT_EQ(c.sim.base, c.rep.base) << msg;  // similarity_to takes the same base
+  EXPECT_EQ(c.sim.base, c.rep.base) << msg;          // similarity_to takes the same base
   EXPECT_EQ(c.sim.base_reason, c.rep.base_reason) << msg;
   EXPECT_LT(c.ours, kMaxCollapseGain * c.mcm) << msg;
   EXPECT_LT(c.ours, kMaxCollapseRatio * c.bilateral) << msg;

@@ -180,14 +180,14 @@ struct DenoiseParams {
                                ///< % of the 100k shapes' points at 0.5 % noise held 40-60 % of the
                                ///< squared error (defaults-reach: cube 1.962 / 3.705 -> 1.463 /
                                ///< 2.985 surface / edge, sphere 2.501 -> 0.944)
-  bool thin_walls = true;  ///< look for walls thinner than the ball (detect_thin_walls on the
-                           ///< input: more than 10 % of the balls hold two separated sheets);
-                           ///< where found, Auto takes the bilateral base (MCM pulls the two
-                           ///< sheets together) and its automatic first-pass sigma_n is at most
-                           ///< a third of the sheets' gap (the other sheet then weighs at most
-                           ///< exp(-4.5) = 1 %). bench/quality, punet-walls: PU-Net casting
-                           ///< 1 % 1.293 -> 0.683 of the bilateral, 57 of 60 cells; no other
-                           ///< PU-Net cell, PCPNet cell or 100k shape reads as thin walls)
+  bool thin_walls = true;      ///< look for walls thinner than the ball (detect_thin_walls on the
+                               ///< input: more than 10 % of the balls hold two separated sheets);
+                               ///< where found, Auto takes the bilateral base (MCM pulls the two
+                               ///< sheets together) and its automatic first-pass sigma_n is at most
+                               ///< a third of the sheets' gap (the other sheet then weighs at most
+                               ///< exp(-4.5) = 1 %). bench/quality, punet-walls: PU-Net casting
+                               ///< 1 % 1.293 -> 0.683 of the bilateral, 57 of 60 cells; no other
+                               ///< PU-Net cell, PCPNet cell or 100k shape reads as thin walls)
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
