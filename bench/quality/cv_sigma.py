@@ -53,14 +53,15 @@ def loss(out, b_pts, r, ref, k, b_normal, nsub=8000):
             m = u * u + v * v < r * r
             if m.sum() < 10:
                 continue
-            design = np.c_[np.ones(m.sum()), u[m], v[m], u[m] ** 2, u[m] * v[m], v[m] ** 2]
+            design = H.quadric_design(u[m], v[m])
             c0 = np.linalg.lstsq(design, h[m], rcond=None)[0][0]
         else:
             if len(h) < k:
                 continue
             j = np.argsort(u * u + v * v)[:k]
             if ref == "plane" and k >= 3:
-                c0 = np.linalg.lstsq(np.c_[np.ones(k), u[j], v[j]], h[j], rcond=None)[0][0]
+                c0 = np.linalg.lstsq(H.quadric_design(u[j], v[j], quadric=False), h[j],
+                                     rcond=None)[0][0]
             else:
                 c0 = h[j].mean()
         total.append(c0 * c0)

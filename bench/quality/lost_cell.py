@@ -114,7 +114,7 @@ def pooled_stats(pts, radius, n=2000, seed=1):
         x = q - q.mean(0)
         frame = np.linalg.eigh(x.T @ x)[1]
         h, u, v = x @ frame[:, 0], x @ frame[:, 2], x @ frame[:, 1]
-        a = np.c_[np.ones_like(u), u, v, u * u, u * v, v * v]
+        a = H.quadric_design(u, v)
         res = h - a @ np.linalg.lstsq(a, h, rcond=None)[0]
         k4.append(np.mean(res ** 4) / np.mean(res ** 2) ** 2)
     return float(np.median(d)), float(np.mean(k4))

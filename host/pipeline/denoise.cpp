@@ -575,6 +575,15 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   return steps;
 }
 
+// The similarity stage of a pass: its outputs (b.o*, b.wsum, b.ncand) sized here, not kept
+// alive through the earlier stages.
+void run_similarity(Run& run, StageBackend& be, const Octree& tree, const StageParams& sp,
+                    Buffers& b) {
+  for (auto* v : {&b.ox, &b.oy, &b.oz, &b.wsum}) v->assign(b.n, 0.f);
+  b.ncand.assign(b.n, 0);
+  run.timed("similarity", &be, [&] { be.similarity(tree, sp, b); });
+}
+
 // An attribute holding v as it is stored: float32 or uint32.
 template <class T>
 void add_attribute(PointCloud& cloud, const std::string& name, const std::vector<T>& v) {
@@ -819,9 +828,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     s.report.passes = pass + 1;
     s.report.mcm_steps.push_back(steps);
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
-    for (auto* v : {&b.ox, &b.oy, &b.oz, &b.wsum}) v->assign(b.n, 0.f);
-    b.ncand.assign(b.n, 0);
-    run.timed("similarity", s.backend.get(), [&] { s.backend->similarity(tree, sp, b); });
+    run_similarity(run, *s.backend, tree, sp, b);
     for (auto* v : {&x, &y, &z}) v->resize(b.n);
     for (std::size_t k = 0; k < b.n; ++k) {
       const std::uint32_t i = b.input_index[k];
@@ -848,9 +855,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   // The passes' buffers (about 150 B/pt) and tree are done with unless a dump reads them:
   // freed, reach_isolated's own tree over the outputs no longer adds to the run's peak
   // (bench/throughput: 1e6 block 420 -> 332 MB, as without reach_isolated).
-  const bool dumping = dump.smooth || dump.height || dump.normal || dump.tangent ||
-                       dump.descriptor || dump.weight_sum || dump.candidates;
-  if (!dumping) {
+  if (!dump.any()) {
     b = Buffers();
     tree = Octree();
   }
@@ -879,7 +884,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     cloud.y[i] = y[k];
     cloud.z[i] = z[k];
   }
-  if (dumping) write_dump(cloud, b, s.valid, dump);
+  if (dump.any()) write_dump(cloud, b, s.valid, dump);
   return s.report;
 }
 
@@ -994,9 +999,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   // As denoise: the first pass again on the bilateral base when its output moved further from
   // the input than noise can (output_collapse), so that the descriptors are those it filters.
   if (params.base == SmoothBase::Auto && !choice.bilateral && params.output_collapse > 0.0) {
-    for (auto* v : {&b.ox, &b.oy, &b.oz, &b.wsum}) v->assign(b.n, 0.f);
-    b.ncand.assign(b.n, 0);
-    run.timed("similarity", s.backend.get(), [&] { s.backend->similarity(tree, sp, b); });
+    run_similarity(run, *s.backend, tree, sp, b);
     if (output_collapsed(b, params, choice)) {
       load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
       run_analysis(run, *s.backend, tree, b, sp, params, 0.5, 0.95, choice, false);

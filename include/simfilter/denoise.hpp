@@ -270,6 +270,10 @@ struct DumpFields {
   bool descriptor = false;  ///< desc_0 .. desc_{G*G-1}
   bool weight_sum = false;  ///< weight_sum
   bool candidates = false;  ///< candidate_count
+  /// Any field asked for (denoise then keeps the last pass's buffers to the end of the run).
+  bool any() const {
+    return smooth || height || normal || tangent || descriptor || weight_sum || candidates;
+  }
 };
 
 /// Denoise the cloud in place: positions change, count, order and every attribute are kept.
