@@ -226,6 +226,75 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {
   EXPECT_LT(m, kMaxStopRatio * p) << msg;
 }
 
+// The dense regime: a sphere of radius 0.5, kDensePoints points, noise 1 % and 2 % of the
+// bbox diagonal, k = 30. MCM's steps there decay slowly (1 %: 0.11 of the first step by the
+// eighth) or hardly at all (2 %: the noise fills the ball, the input's noise estimate reads 0.66
+// of the radius), yet every step still lowers the error: the early stop must not fire, and the
+// MCM base must stay (bench/quality/RESULTS.md, "The early stop on dense clouds").
+constexpr std::size_t kDensePoints = 30000;
+struct DenseCase {
+  double noise;     // of the bbox diagonal, per coordinate
+  double max_ratio;  // default / base bilateral: this test's measure plus slack
+  bool noisy_ball;   // the noise estimate reads above kNoisyBall (0.55) x the radius
+};
+
+class DenseSphere : public ::testing::TestWithParam<DenseCase> {};
+
+TEST_P(DenseSphere, KeepsEveryMcmStepWhereTheyStillRemoveNoise) {
+  const DenseCase dc = GetParam();
+  SCOPED_TRACE("seed " + std::to_string(kSeed) + ", noise " + std::to_string(dc.noise));
+  std::mt19937 g(kSeed);
+  const double sd = dc.noise * std::sqrt(3.0), r = 0.5;
+  std::vector<double> x, y, z;
+  for (std::size_t i = 0; i < kDensePoints; ++i) {
+    const double u = 2.0 * uniform01(g) - 1.0, t = 6.283185307179586 * uniform01(g);
+    const double rho = std::sqrt(1.0 - u * u);
+    x.push_back(r * rho * std::cos(t) + sd * gaussian(g));
+    y.push_back(r * rho * std::sin(t) + sd * gaussian(g));
+    z.push_back(r * u + sd * gaussian(g));
+  }
+  const simfilter::PointCloud noisy = simfilter::make_cloud(x, y, z);
+  auto rmse = [r](const simfilter::PointCloud& c) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const double d = std::hypot(c.absolute(i, 0), c.absolute(i, 1), c.absolute(i, 2)) - r;
+      s += d * d;
+    }
+    return std::sqrt(s / static_cast<double>(c.size()));
+  };
+  simfilter::DenoiseParams dp;
+  dp.backend = simfilter::Backend::Reference;
+  simfilter::PointCloud ours = noisy, bil = noisy;
+  const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
+  dp.base = simfilter::SmoothBase::Bilateral;
+  simfilter::denoise(bil, dp);
+  const double a = rmse(ours), b = rmse(bil);
+  const double reading = rep.noise / rep.radius;
+  const std::string msg = "noisy " + std::to_string(rmse(noisy)) + ", denoise " +
+                          std::to_string(a) + " (base " + rep.base + ", " + rep.base_reason +
+                          "), bilateral base " + std::to_string(b) + ", noise / radius " +
+                          std::to_string(reading);
+  std::printf("%s\n", msg.c_str());
+  ASSERT_FALSE(rep.mcm_steps.empty());
+  EXPECT_EQ(rep.mcm_steps[0], dp.mcm_iterations) << msg;
+  EXPECT_EQ(rep.base, "mcm") << msg;
+  EXPECT_EQ(rep.base_reason, "MCM kept") << msg;
+  EXPECT_EQ(reading > 0.55, dc.noisy_ball) << msg;  // which of the two rules kept MCM
+  EXPECT_LT(a, dc.max_ratio * b) << msg;
+}
+
+INSTANTIATE_TEST_SUITE_P(Noise, DenseSphere,
+                         // Measured by this test: 1 % 2.092e-3 / 10.47e-3 (0.200), reading 0.46;
+                         // 2 % 17.20e-3 / 30.15e-3 (0.570), reading 0.66. Before the floor of
+                         // 0.18 and the noisy-ball rule MCM stopped in both and took the
+                         // bilateral base (ratio 1). Bounds: the ratios plus slack.
+                         ::testing::Values(DenseCase{0.01, 0.23, false},
+                                           DenseCase{0.02, 0.62, true}),
+                         [](const ::testing::TestParamInfo<DenseCase>& i) {
+                           return std::to_string(static_cast<int>(i.param.noise * 100 + 0.5)) +
+                                  "pct";
+                         });
+
 // PU-Net 5k shapes at 3 % noise (of the bounding-sphere radius), where MCM stops and the
 // bilateral base runs: its width from the quadric-fit estimate (the default) against the width
 // the library took before, 2 x 1.4826 x the median displacement of one MCM step. The bench's

@@ -250,8 +250,21 @@ void load_positions(Buffers& b, const std::vector<float>& x, const std::vector<f
 
 // A step smaller than this fraction of the first pass's first step never ends MCM: on the 100k
 // cylinder the curved side's steady shrinkage is 3.5 % of the first step, and those steps still
-// lower the filter's error (bench/quality/RESULTS.md).
-constexpr double kMcmStopFloor = 0.1;
+// lower the filter's error; the 100k sphere and plate at 1 % noise decay slowly to 0.11-0.13 by
+// the eighth step (0.1 stopped them there, on the bilateral base at 1.7 x the error of full
+// MCM), while every PU-Net 5k cell that stops does so at 0.24 or more (bench/quality,
+// mcm-decay).
+constexpr double kMcmStopFloor = 0.18;
+
+// When the noise fills the ball (the input's noise estimate above this x the radius; the
+// estimate saturates near 0.66 r), MCM never stops early: the plane fits are then poor and the
+// steps remove noise slowly, at a nearly even pace (the 100k sphere and plate at 1 % noise,
+// reading 0.66: steps 1.00, 1.05, 0.91-0.96 of the first, then 0.52-0.58), which the stop read
+// as shrinkage. bench/quality, mcm-decay: sphere / plate 14.8 / 11.5 -> 7.8 / 6.7 (x 1e-3),
+// PCPNet fandisk and armadillo at 2-3 % (readings 0.66) 0.62-0.76 of their error with the stop.
+// Where the ball is large against the shape instead, an early flat run is shrinkage and MCM
+// must stop: every PU-Net 5k cell reads 0.08-0.47, a sparse sphere 0.05.
+constexpr double kNoisyBall = 0.55;
 
 // Median displacement between the positions the tree was built over and b.s*, over the points
 // that had a plane fit.
@@ -275,10 +288,11 @@ double median_step(const Octree& tree, const Buffers& b) {
 // less than the one before; once it only shrinks the shape (curvature, thin parts, features
 // smaller than the ball), the steps stop shrinking. When step t >= 3 moves more than stop x
 // step t-1 (and more than kMcmStopFloor x the first pass's first step, *first_step), step t-1
-// was already mostly shrinkage: the positions after step t-2 are kept and MCM ends.
+// was already mostly shrinkage: the positions after step t-2 are kept and MCM ends. Never with
+// `noisy_ball` (kNoisyBall); the first step is still recorded.
 int run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StageParams& sp,
             int iterations, int threads, double f0, double f1, double stop = 0.0,
-            double* first_step = nullptr, bool built = false) {
+            double* first_step = nullptr, bool built = false, bool noisy_ball = false) {
   double prev = 0.0;
   std::vector<float> kx, ky, kz;  // positions after step t-2, by input index
   for (int it = 0; it < iterations; ++it) {
@@ -295,7 +309,7 @@ int run_mcm(Run& run, StageBackend& be, Octree& tree, Buffers& b, const StagePar
     const auto& Z = tree.sorted_z();
     // From the third step on: at high noise against the ball (1 % on the 100k cube) the second
     // step still moves as much as the first, and the decay starts later.
-    if (it > 1 && step > stop * prev && step > kMcmStopFloor * *first_step) {
+    if (!noisy_ball && it > 1 && step > stop * prev && step > kMcmStopFloor * *first_step) {
       for (std::size_t k = 0; k < b.n; ++k) {
         b.sx[k] = kx[b.input_index[k]];
         b.sy[k] = ky[b.input_index[k]];
@@ -475,7 +489,9 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   const bool walls = !choice.decided && p.thin_walls && p.base != SmoothBase::Mcm;
   // The collapse checks read the input's noise estimate.
   const bool checks = first_auto && (p.mcm_collapse > 0.0 || p.output_collapse > 0.0);
-  if (walls || checks) {
+  // So does the early stop of an MCM base (kNoisyBall), Auto or requested.
+  const bool gauge = !choice.decided && p.mcm_stop > 0.0 && p.base != SmoothBase::Bilateral;
+  if (walls || checks || gauge) {
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
     built = true;
@@ -489,15 +505,17 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       choice.reason = "thin walls";
     }
   }
-  // The collapse check's noise estimate; reach_isolated and a bilateral base reuse it.
-  if (checks && !choice.bilateral)
+  // The noise estimate of the collapse checks and the early stop; reach_isolated and a bilateral
+  // base reuse it.
+  if ((checks || gauge) && !choice.bilateral && choice.input_noise < 0.0)
     run.timed("base_choice", nullptr,
               [&] { choice.input_noise = estimate_noise(tree, sp.radius); });
   if (on_bilateral_base()) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, built);
   } else {
     steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
-                    p.mcm_stop, &choice.first_step, built);
+                    p.mcm_stop, &choice.first_step, built,
+                    choice.input_noise > kNoisyBall * sp.radius);
     mcm_stopped = steps < p.mcm_iterations;
     // The MCM base moved the median point further than noise can: it removed shape (noise
     // alone moves a point by 0.674 of its deviation at the median; thin parts pulled

@@ -63,12 +63,14 @@ struct DenoiseParams {
   int mcm_iterations = 8;      ///< MCM projection steps for the smooth base
                                ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
   double mcm_stop = 0.8;       ///< end MCM early when step t >= 3 moves the points (median) more
-                               ///< than mcm_stop x step t-1 (and more than 10 % of the first
+                               ///< than mcm_stop x step t-1 (and more than 18 % of the first
                                ///< step): the motion has turned from removing noise to shrinking
-                               ///< the shape; the positions after step t-2 are kept.
-                               ///< 0 = always mcm_iterations steps. (bench/quality: PU-Net 5k
-                               ///< cells won against bilateral from 1 to 56 of 60 with base Auto;
-                               ///< the 100k synthetic shapes at 0.25-1 % noise never stop)
+                               ///< the shape; the positions after step t-2 are kept. Never when
+                               ///< the input's noise estimate exceeds 0.55 x the radius (the
+                               ///< noise fills the ball and the steps stay even while they remove
+                               ///< it). 0 = always mcm_iterations steps. (bench/quality: PU-Net
+                               ///< 5k cells won against bilateral from 1 to 56 of 60 with base
+                               ///< Auto; the 100k synthetic shapes at 0.25-1 % noise never stop)
   double mcm_collapse = 1.25;  ///< Auto: when the first pass's MCM base (not stopped early)
                                ///< moved the median point more than this x the input's noise
                                ///< estimate, the bilateral base in every pass: MCM removed
