@@ -154,12 +154,14 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnNoisyCube) {
 constexpr std::size_t kSparsePoints = 3000;
 constexpr double kSparseNoise = 0.01;  // of the radius, per coordinate
 // Measured here: noisy 9.94e-3; default denoise (MCM stops after 1 step, so every pass uses
-// the bilateral base) 2.257e-3; the MCM base with the early stop 1.848e-3 (1 step kept); the
-// MCM base without it 2.343e-3; our bilateral, better of 2 and 3 iterations, 9.116e-3.
+// the bilateral base; the sphere reads featureless, so the similarity is wide) 2.243e-3; the
+// MCM base with the early stop 1.819e-3 (1 step kept); the MCM base without it 2.345e-3; our
+// bilateral, better of 2 and 3 iterations, 9.116e-3. (Before featureless_sigma_scale: 2.257,
+// 1.848 and 2.343e-3.)
 // Bounds: the measured ratios plus slack.
-constexpr double kMaxSparseRatio = 0.3;    // default / bilateral (measured 0.248)
-constexpr double kMaxDefaultRatio = 0.99;  // default / MCM without the stop (measured 0.963)
-constexpr double kMaxStopRatio = 0.85;     // MCM with the stop / without (measured 0.789)
+constexpr double kMaxSparseRatio = 0.3;    // default / bilateral (measured 0.246)
+constexpr double kMaxDefaultRatio = 0.99;  // default / MCM without the stop (measured 0.956)
+constexpr double kMaxStopRatio = 0.85;     // MCM with the stop / without (measured 0.776)
 
 // The bilateral's error at its better iteration count (2 or 3), as the bench takes it.
 template <class Rmse>
@@ -264,6 +266,9 @@ TEST_P(DenseSphere, KeepsEveryMcmStepWhereTheyStillRemoveNoise) {
   };
   simfilter::DenoiseParams dp;
   dp.backend = simfilter::Backend::Reference;
+  // The stop rule alone: the sphere's wider featureless width (test_featureless.cpp) would
+  // lower both runs (1 %: 1.910 and 8.745e-3).
+  dp.featureless_sigma_scale = 0.0;
   simfilter::PointCloud ours = noisy, bil = noisy;
   const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
   dp.base = simfilter::SmoothBase::Bilateral;

@@ -239,6 +239,9 @@ Summary info_summary(const std::string& path, const PointCloud& c, std::size_t s
   const ThinWalls walls = detect_thin_walls(oct, r30);
   s.add("thin_walls", "balls holding two sheets (k = 30)", walls.fraction, "(share)");
   s.add("wall_gap", "their median gap", walls.gap, "units");
+  // Under 0.005 denoise widens its similarity width (--featureless-sigma-scale).
+  s.add("feature_share", "balls of 3 radii misfitting a quadric (k = 30)", feature_share(oct, r30),
+        "(share)");
   add_extras(s, c);
   if (!c.meta.comments.empty())
     s.add("comments", "comments", static_cast<std::uint64_t>(c.meta.comments.size()));

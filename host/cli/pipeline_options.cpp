@@ -187,6 +187,15 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
                   "Factor of the automatic similarity width in a pass on the bilateral base, "
                   "unless it is the last of several (0 = --sigma-scale)")
       ->capture_default_str();
+  sub->add_option("--featureless-sigma-scale", o.params.featureless_sigma_scale,
+                  "Automatic similarity width on a cloud without features (no edges, steps, "
+                  "grooves or thin parts: --featureless-share): every pass's factor at least "
+                  "this (0 = off)")
+      ->capture_default_str();
+  sub->add_option("--featureless-share", o.params.featureless_share,
+                  "A cloud has no features when fewer than this share of its balls of 3 radii "
+                  "misfit a quadric height field (1.15 x the median residual)")
+      ->capture_default_str();
   sub->add_option("--self-weight", o.params.self_weight,
                   "Similarity weight of a point itself: this x the largest weight of its other "
                   "candidates (non-local means); 0 = 1 (exp(0), as the paper)")
@@ -263,6 +272,9 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   if (rep.output_collapse_reading > 0)
     s.add("output_collapse_reading", "first pass's median move / noise",
           rep.output_collapse_reading, "(x; --output-collapse compares)");
+  if (rep.feature_share >= 0)
+    s.add("feature_share", "balls misfitting a quadric", rep.feature_share,
+          "(share; --featureless-share compares)");
   if (command == "denoise") {
     s.add("thin_walls", "balls holding two sheets", rep.thin_walls, "(share)");
     s.add("wall_gap", "thin walls' gap (0 = none)", rep.wall_gap, "(length)");

@@ -159,6 +159,10 @@ void validate(const DenoiseParams& p) {
     bad("collapse-sigma-n-scale must be > 0");
   if (!(p.sigma_scale_stopped > 0.0) || !std::isfinite(p.sigma_scale_stopped))
     bad("sigma-scale-stopped must be > 0");
+  if (!(p.featureless_sigma_scale >= 0.0) || !std::isfinite(p.featureless_sigma_scale))
+    bad("featureless-sigma-scale must be >= 0 (0 = off)");
+  if (!(p.featureless_share >= 0.0 && p.featureless_share <= 1.0))
+    bad("featureless-share must be in [0, 1]");
   if (p.base_iterations < 1 || p.base_iterations > 1000)
     bad("base-iterations must be in [1, 1000]");
   if (!(p.base_sigma_n_scale > 0.0) || !std::isfinite(p.base_sigma_n_scale))
@@ -350,6 +354,7 @@ struct BaseChoice {
   double first_estimate = 0.0;  // the first bilateral-base pass's MCM noise estimate
   double first_width = 0.0;     // that pass's sigma_n
   double input_noise = -1.0;    // estimate_noise of the input, computed once (< 0: not yet)
+  double feature_share = -1.0;  // feature_share of the input (< 0: not read)
   bool bilateral = false;       // Auto: thin walls, or the first pass's MCM stopped early
   bool decided = false;
   bool collapse = false;          // Auto took the bilateral base because MCM removed shape
@@ -380,6 +385,7 @@ void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p
   r.base_reason = c.reason;
   r.base_sigma_n = c.first_width;
   r.noise = c.input_noise > 0.0 ? c.input_noise : 0.0;
+  r.feature_share = c.feature_share;
   r.mcm_collapse_reading = c.collapse_reading;
   r.output_collapse_reading = c.output_reading;
   r.thin_walls = c.walls.fraction;
@@ -491,11 +497,16 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   const bool checks = first_auto && (p.mcm_collapse > 0.0 || p.output_collapse > 0.0);
   // So does the early stop of an MCM base (kNoisyBall), Auto or requested.
   const bool gauge = !choice.decided && p.mcm_stop > 0.0 && p.base != SmoothBase::Bilateral;
-  if (walls || checks || gauge) {
+  // A cloud without features takes a wider similarity width (featureless_sigma_scale).
+  const bool shape = !choice.decided && p.sigma == 0.0 && p.featureless_sigma_scale > 0.0;
+  if (walls || checks || gauge || shape) {
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
     built = true;
   }
+  if (shape && choice.feature_share < 0.0)
+    run.timed("base_choice", nullptr,
+              [&] { choice.feature_share = feature_share(tree, sp.radius); });
   if (walls) {
     // MCM pulls the two sheets of a wall thinner than the ball together; the bilateral base,
     // with its width under their gap, keeps them apart.
@@ -581,11 +592,15 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     // between a sharp first and a wide last factor. A pass on the bilateral base has its own
     // factor: the sharper first pass that keeps the MCM base's edges loses PU-Net cells on the
     // bilateral base (bench/quality, sigma-base).
-    const double scale = mcm_stopped                                       ? p.sigma_scale_stopped
-                         : p.passes == 1 && p.sigma_scale_single > 0.0     ? p.sigma_scale_single
-                         : last && p.sigma_scale_last > 0.0                ? p.sigma_scale_last
-                         : bilateral_base && p.sigma_scale_bilateral > 0.0 ? p.sigma_scale_bilateral
-                                                                           : p.sigma_scale;
+    double scale = mcm_stopped                                       ? p.sigma_scale_stopped
+                   : p.passes == 1 && p.sigma_scale_single > 0.0     ? p.sigma_scale_single
+                   : last && p.sigma_scale_last > 0.0                ? p.sigma_scale_last
+                   : bilateral_base && p.sigma_scale_bilateral > 0.0 ? p.sigma_scale_bilateral
+                                                                     : p.sigma_scale;
+    // Nothing to keep: the sharp factors that keep edges only hold back the averaging
+    // (bench/quality, featureless).
+    if (choice.feature_share >= 0.0 && choice.feature_share < p.featureless_share)
+      scale = std::max(scale, p.featureless_sigma_scale);
     const double s = scale * 1.4826 * median(h);
     // A noise-free cloud gives 0: keep the weights defined (identical descriptors weigh 1).
     sp.sigma = static_cast<float>(std::max(s, 1e-6 * static_cast<double>(sp.radius)));

@@ -117,10 +117,10 @@ struct DenoiseParams {
   double sigma_scale = 0.4;   ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
                               ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
                               ///< 100k cube and cylinder against 0.5; at the automatic cell
-                              ///< scale 0.4 is +1.1 / +0.4 / +13.6 / +5.1 % above the swept
-                              ///< minimum on cube / cylinder / sphere / plate: the sphere's
-                              ///< minimum is a plain average, sigma -> inf, and no factor puts
-                              ///< both sphere and plate within 10 %; a one-pass run uses
+                              ///< scale 0.4 is +1.0 / +0.4 / +5.1 % above the swept minimum
+                              ///< on cube / cylinder / plate; the sphere's minimum is a plain
+                              ///< average, sigma -> inf, which no factor that keeps the plate
+                              ///< reaches: featureless_sigma_scale; a one-pass run uses
                               ///< sigma_scale_single)
   double sigma_scale_last = 1.0;    ///< sigma_scale of the last pass when passes > 1 (it sees
                                     ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
@@ -137,6 +137,16 @@ struct DenoiseParams {
   double sigma_scale_stopped = 0.2;     ///< sigma_scale of a pass whose MCM stopped early (V then
                                         ///< also holds shrinkage; bench/quality, MCM base: PU-Net
                                         ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
+  double featureless_sigma_scale = 2.5;  ///< automatic sigma only: every pass's factor is at
+                                        ///< least this on a cloud without features (its input's
+                                        ///< feature_share below featureless_share): with
+                                        ///< nothing to keep, the widest weights average the
+                                        ///< most (bench/quality, featureless: 100k sphere at
+                                        ///< 0.5 % 0.853 -> 0.765, the swept floor 0.751).
+                                        ///< 0 = off
+  double featureless_share = 0.005;  ///< feature_share below which a cloud has no features
+                                     ///< (the sphere reads under 0.001; every bench shape with
+                                     ///< edges, grooves or thin parts 0.016 or more)
   double self_weight = 1.0;  ///< similarity weight of the point itself among its candidates:
                              ///< > 0 = self_weight x the largest weight of its other candidates
                              ///< (non-local means' usual choice; 1 when all those weights are
@@ -244,6 +254,9 @@ struct DenoiseReport {
                                          ///< moved the median point this x `noise` from input
                                          ///< to output (DenoiseParams::output_collapse
                                          ///< compares it); 0 = not read
+  double feature_share = -1.0;  ///< the input's feature_share (DenoiseParams::featureless_share
+                                ///< compares it); negative = not read (sigma given, or
+                                ///< featureless_sigma_scale 0)
   int octree_level = 0;
   int passes = 0;              ///< whole-filter passes run (a later pass whose MCM is pure
                                ///< shrinkage from its second step on is not run)

@@ -120,6 +120,16 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
 /// points. Deterministic.
 double estimate_noise(const Octree& tree, float radius);
 
+/// How much of the shape a smooth height field cannot describe: over a fixed-stride sample of at
+/// most 5,000 of the points the tree indexes, a quadric height fit (6 terms, over the ball's PCA
+/// plane) to the ball of 3 x `radius` about each point (at least 20 points); the share of those
+/// balls whose dof-corrected residual exceeds 1.15 x the median one. Edges, corners, steps,
+/// grooves and thin parts misfit: 0.13-0.47 on the bench's 100k cube, cylinder and plate, 0.016
+/// and up on the PU-Net shapes; a sphere reads below 0.001, its balls misfitting only by the
+/// residual's own spread. 1 when fewer than 100 balls were read or every residual is 0.
+/// Deterministic.
+double feature_share(const Octree& tree, float radius);
+
 /// What detect_thin_walls found.
 struct ThinWalls {
   double fraction = 0.0;  ///< share of the balls read whose heights split into two sheets

@@ -1,0 +1,73 @@
+// feature_share.cpp: feature_share, the share of wide balls that a quadric height field misfits.
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <simfilter/octree.hpp>
+
+#include "common/median.hpp"
+
+namespace simfilter {
+
+namespace {
+
+constexpr std::size_t kMaxSample = 5000;  // balls per cloud: a share of 0.5 % read from 25 balls
+constexpr std::size_t kMinBall = 20;      // the fit has 6 terms: at least 14 residual dof
+constexpr std::size_t kMinRead = 100;     // fewer balls read: too few to call a cloud smooth
+constexpr float kBallRadii = 3.0f;        // ball radius, in filter radii (about 9 x k points)
+// A ball misfits above this x the median residual. Where the quadric fits everywhere the
+// residual is the noise, read from about 270 points at k = 30: its relative spread is about
+// 1 / sqrt(2 x 264) = 4.4 %, so 1.15 is 3.4 deviations, crossed by about 0.03 % of the balls.
+constexpr double kMisfit = 1.15;
+
+}  // namespace
+
+double feature_share(const Octree& tree, float radius) {
+  const std::size_t n = tree.num_points();
+  if (n < kMinBall || !(radius > 0.f)) return 1.0;
+  const auto& X = tree.sorted_x();
+  const auto& Y = tree.sorted_y();
+  const auto& Z = tree.sorted_z();
+  const std::size_t stride = (n + kMaxSample - 1) / kMaxSample;  // sorted order: spread in space
+  const float r = kBallRadii * radius;
+  std::vector<std::uint32_t> ball;
+  std::vector<double> residual;
+  Eigen::MatrixXd d, a;
+  for (std::size_t k = 0; k < n; k += stride) {
+    ball.clear();
+    tree.ball(X[k], Y[k], Z[k], r, ball);
+    const std::size_t m = ball.size();
+    if (m < kMinBall) continue;
+    // Offsets from the ball's centre in units of its radius (double: the heights are a small
+    // fraction of the coordinates; unit scale keeps the normal equations well conditioned).
+    d.resize(static_cast<Eigen::Index>(m), 3);
+    for (std::size_t j = 0; j < m; ++j) {
+      const std::uint32_t q = ball[j];
+      d.row(static_cast<Eigen::Index>(j)) << double(X[q]) - X[k], double(Y[q]) - Y[k],
+          double(Z[q]) - Z[k];
+    }
+    d /= static_cast<double>(r);
+    const Eigen::RowVector3d mean = d.colwise().mean();
+    const Eigen::MatrixXd c = d.rowwise() - mean;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.transpose() * c);
+    const Eigen::MatrixXd uvh = c * eig.eigenvectors();  // columns: normal, t2, t1
+    a.resize(static_cast<Eigen::Index>(m), 6);
+    for (Eigen::Index j = 0; j < static_cast<Eigen::Index>(m); ++j) {
+      const double u = uvh(j, 2), v = uvh(j, 1);
+      a.row(j) << 1.0, u, v, u * u, u * v, v * v;
+    }
+    const Eigen::Matrix<double, 6, 6> ata =
+        a.transpose() * a + 1e-12 * Eigen::Matrix<double, 6, 6>::Identity();
+    const Eigen::Matrix<double, 6, 1> coef = ata.ldlt().solve(a.transpose() * uvh.col(0));
+    const double ss = (uvh.col(0) - a * coef).squaredNorm();
+    residual.push_back(std::sqrt(ss / static_cast<double>(m - 6)));
+  }
+  if (residual.size() < kMinRead) return 1.0;
+  std::vector<double> sorted = residual;
+  const double mid = median(sorted);
+  if (!(mid > 0.0)) return 1.0;  // noise-free and flat: no width to widen
+  std::size_t off = 0;
+  for (const double e : residual) off += e > kMisfit * mid ? 1 : 0;
+  return static_cast<double>(off) / static_cast<double>(residual.size());
+}
+
+}  // namespace simfilter
