@@ -2,10 +2,10 @@
 // and leaves an MCM base that pulls thin parts together (PU-Net chair).
 //
 // The margins come from bench/quality/RESULTS.md ("CI guard"): on a 30k-point cube with noise
-// 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.4, last pass 1, isolated
-// points reached) measured 0.651 (surface) and 0.551 (edge) of our bilateral at its best
-// setting there; this test's own sampling of the same cube measures 0.636 and 0.560. The
-// bounds leave about 3% and 5% (of the bench's ratio) of slack.
+// 0.5% of the bbox diagonal (k = 30), default denoise (sigma scale 0.35, last pass 1, isolated
+// points reached) measured 0.648 (surface) and 0.527 (edge) of our bilateral at its best
+// setting there; this test's own sampling of the same cube measures 0.629 and 0.536. The
+// bounds leave about 3% and 6% (of the bench's ratio) of slack.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <ostream>
 #include <random>
 #include <string>
 #include <vector>
@@ -33,7 +34,7 @@ constexpr int kBilateralIterations = 2;
 constexpr double kBilateralSigmaNScale = 2.0;
 // Measured ratios (denoise / bilateral) plus slack; see RESULTS.md.
 constexpr double kMaxSurfaceRatio = 0.67;
-constexpr double kMaxEdgeRatio = 0.58;
+constexpr double kMaxEdgeRatio = 0.56;
 
 // Uniform in [0, 1) from the 32-bit Mersenne twister, whose output sequence the standard fixes
 // (std::uniform_real_distribution and std::normal_distribution are not portable).
@@ -239,6 +240,11 @@ struct DenseCase {
   double max_ratio;  // default / base bilateral: this test's measure plus slack
   bool noisy_ball;   // the noise estimate reads above kNoisyBall (0.55) x the radius
 };
+
+// Named in test listings by its noise, not its bytes.
+void PrintTo(const DenseCase& c, std::ostream* os) {
+  *os << "noise " << c.noise << ", bound " << c.max_ratio;
+}
 
 class DenseSphere : public ::testing::TestWithParam<DenseCase> {};
 

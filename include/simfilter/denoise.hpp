@@ -114,14 +114,13 @@ struct DenoiseParams {
                               ///< geometric-mean ratio 0.806-0.808; 1.5 x wins 60, at 0.849)
   int grid = 4;               ///< descriptor is grid x grid nodes over [-r, r]^2
   double sigma = 0.0;         ///< similarity width, length units; 0 = sigma_scale * noise estimate
-  double sigma_scale = 0.4;   ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
-                              ///< (bench/quality, with sigma_scale_last 1: edges -7 % on the
-                              ///< 100k cube and cylinder against 0.5; at the automatic cell
-                              ///< scale 0.4 is +1.0 / +0.4 / +5.1 % above the swept minimum
-                              ///< on cube / cylinder / plate; the sphere's minimum is a plain
-                              ///< average, sigma -> inf, which no factor that keeps the plate
-                              ///< reaches: featureless_sigma_scale; a one-pass run uses
-                              ///< sigma_scale_single)
+  double sigma_scale = 0.35;  ///< automatic sigma = sigma_scale * 1.4826 median |<V, n>|
+                              ///< (bench/quality, sigma-featureless: at the automatic cell
+                              ///< scale and with sigma_scale_last 1, 0.35 is +0.8 / +1.2 /
+                              ///< +3.4 % above the swept minimum on cube / cylinder / plate,
+                              ///< cube edges 0.788 of CGAL's bilateral against 0.815 at 0.4;
+                              ///< a cloud without features takes featureless_sigma_scale, a
+                              ///< one-pass run sigma_scale_single)
   double sigma_scale_last = 1.0;    ///< sigma_scale of the last pass when passes > 1 (it sees
                                     ///< a cloud already denoised); 0 = sigma_scale (bench/quality,
                                     ///< edges-last: 100k cube 1.956 / 3.729 against 2.029 / 4.040
