@@ -20,15 +20,9 @@ constexpr std::uint32_t kSeed = 20121616;  // fixed: sampling and noise
 constexpr std::size_t kPoints = 30000;
 constexpr double kNoise = 0.005 * 1.7320508075688772;  // 0.5 % of the unit box's diagonal
 
-// Uniform in [0, 1) and Gaussian from the 32-bit Mersenne twister, whose sequence the standard
-// fixes (the standard distributions are not portable).
-double uniform01(std::mt19937& g) {
-  return (g() + 0.5) / 4294967296.0;
-}
-double gaussian(std::mt19937& g) {
-  const double u1 = uniform01(g), u2 = uniform01(g);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
-}
+// Portable draws: the same numbers with every standard library.
+using simfilter_test::gaussian;
+using simfilter_test::uniform01;
 
 struct Cloud {
   std::vector<double> x, y, z;
@@ -142,7 +136,7 @@ TEST(Featureless, WidensTheSimilarityOnASphereAndLeavesTheCubeAlone) {
   // The last pass's factor goes from 1 to 2.5; the heights it scales are those of the first
   // pass's output, so the widths differ by about that.
   EXPECT_GT(rw.sigma, 2.0 * ro.sigma);
-  // Measured 0.958 here (0.593 against 0.619 x 1e-3); 0.897 on the bench's 100k sphere
+  // Measured 0.947 here (0.593 against 0.626 x 1e-3); 0.897 on the bench's 100k sphere
   // (bench/quality, featureless: 0.853 -> 0.765, the swept floor 0.751).
   EXPECT_LT(a, 0.98 * b);
   // The cube has edges: the test reads them and the output is the same to the bit.

@@ -36,16 +36,9 @@ constexpr double kBilateralSigmaNScale = 2.0;
 constexpr double kMaxSurfaceRatio = 0.67;
 constexpr double kMaxEdgeRatio = 0.56;
 
-// Uniform in [0, 1) from the 32-bit Mersenne twister, whose output sequence the standard fixes
-// (std::uniform_real_distribution and std::normal_distribution are not portable).
-double uniform01(std::mt19937& g) {
-  return (g() + 0.5) / 4294967296.0;
-}
-
-double gaussian(std::mt19937& g) {
-  const double u1 = uniform01(g), u2 = uniform01(g);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
-}
+// Portable draws: the same numbers with every standard library.
+using simfilter_test::gaussian;
+using simfilter_test::uniform01;
 
 struct NoisyCube {
   std::vector<double> x, y, z;  // noisy

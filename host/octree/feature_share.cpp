@@ -5,6 +5,7 @@
 #include <simfilter/octree.hpp>
 
 #include "common/median.hpp"
+#include "common/quadric_fit.hpp"
 
 namespace simfilter {
 
@@ -31,7 +32,7 @@ double feature_share(const Octree& tree, float radius) {
   const float r = kBallRadii * radius;
   std::vector<std::uint32_t> ball;
   std::vector<double> residual;
-  Eigen::MatrixXd d, a;
+  Eigen::MatrixXd d;
   for (std::size_t k = 0; k < n; k += stride) {
     ball.clear();
     tree.ball(X[k], Y[k], Z[k], r, ball);
@@ -46,20 +47,7 @@ double feature_share(const Octree& tree, float radius) {
           double(Z[q]) - Z[k];
     }
     d /= static_cast<double>(r);
-    const Eigen::RowVector3d mean = d.colwise().mean();
-    const Eigen::MatrixXd c = d.rowwise() - mean;
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.transpose() * c);
-    const Eigen::MatrixXd uvh = c * eig.eigenvectors();  // columns: normal, t2, t1
-    a.resize(static_cast<Eigen::Index>(m), 6);
-    for (Eigen::Index j = 0; j < static_cast<Eigen::Index>(m); ++j) {
-      const double u = uvh(j, 2), v = uvh(j, 1);
-      a.row(j) << 1.0, u, v, u * u, u * v, v * v;
-    }
-    const Eigen::Matrix<double, 6, 6> ata =
-        a.transpose() * a + 1e-12 * Eigen::Matrix<double, 6, 6>::Identity();
-    const Eigen::Matrix<double, 6, 1> coef = ata.ldlt().solve(a.transpose() * uvh.col(0));
-    const double ss = (uvh.col(0) - a * coef).squaredNorm();
-    residual.push_back(std::sqrt(ss / static_cast<double>(m - 6)));
+    residual.push_back(quadric_residual(d));
   }
   if (residual.size() < kMinRead) return 1.0;
   std::vector<double> sorted = residual;

@@ -5,6 +5,7 @@
 #include <simfilter/octree.hpp>
 
 #include "common/median.hpp"
+#include "common/quadric_fit.hpp"
 #include "common/sf_morton.h"
 
 namespace simfilter {
@@ -70,27 +71,15 @@ double estimate_noise(const Octree& tree, float radius) {
       residual.push_back(0.0);
       continue;
     }
-    // Offsets in units of the reach, so that the ridge below is relative whatever the units.
+    // Offsets in units of the reach, so that the fit's ridge is relative whatever the units.
     Eigen::Matrix<double, kFitNeighbors, 3> d;
     for (int j = 0; j < kFitNeighbors; ++j) {
       const std::uint32_t q = near[j].second;
       d.row(j) << double(X[q]) - X[k], double(Y[q]) - Y[k], double(Z[q]) - Z[k];
     }
     d /= reach;
-    const Eigen::Matrix<double, kFitNeighbors, 3> c = d.rowwise() - d.colwise().mean();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.transpose() * c);
-    // Height over the PCA frame, relative to the point itself: h = a + b u + c v + quadric.
-    const Eigen::Matrix<double, kFitNeighbors, 3> uvh = d * eig.eigenvectors();  // n, t2, t1
-    Eigen::Matrix<double, kFitNeighbors, 6> a;
-    for (int j = 0; j < kFitNeighbors; ++j) {
-      const double u = uvh(j, 2), v = uvh(j, 1);
-      a.row(j) << 1.0, u, v, u * u, u * v, v * v;
-    }
-    const Eigen::Matrix<double, 6, 6> ata =
-        a.transpose() * a + 1e-12 * Eigen::Matrix<double, 6, 6>::Identity();
-    const Eigen::Matrix<double, 6, 1> coef = ata.ldlt().solve(a.transpose() * uvh.col(0));
-    const double ss = (uvh.col(0) - a * coef).squaredNorm();
-    residual.push_back(reach * std::sqrt(ss / (kFitNeighbors - 6)));  // dof left: 16 - 6
+    // Height over the PCA frame, relative to the point itself (dof left: 16 - 6).
+    residual.push_back(reach * quadric_residual(d));
   }
   const double spacing = median(rho);
   if (!(spacing > 0.0)) return 0.0;

@@ -255,19 +255,19 @@ void load_positions(Buffers& b, const std::vector<float>& x, const std::vector<f
 // A step smaller than this fraction of the first pass's first step never ends MCM: on the 100k
 // cylinder the curved side's steady shrinkage is 3.5 % of the first step, and those steps still
 // lower the filter's error; the 100k sphere and plate at 1 % noise decay slowly to 0.11-0.13 by
-// the eighth step (0.1 stopped them there, on the bilateral base at 1.7 x the error of full
+// the eighth step (0.1 stopped them there, on the bilateral base at 1.7-1.9 x the error of full
 // MCM), while every PU-Net 5k cell that stops does so at 0.24 or more (bench/quality,
-// mcm-decay).
+// mcm-decay3).
 constexpr double kMcmStopFloor = 0.18;
 
 // When the noise fills the ball (the input's noise estimate above this x the radius; the
 // estimate saturates near 0.66 r), MCM never stops early: the plane fits are then poor and the
-// steps remove noise slowly, at a nearly even pace (the 100k sphere and plate at 1 % noise,
-// reading 0.66: steps 1.00, 1.05, 0.91-0.96 of the first, then 0.52-0.58), which the stop read
-// as shrinkage. bench/quality, mcm-decay: sphere / plate 14.8 / 11.5 -> 7.8 / 6.7 (x 1e-3),
-// PCPNet fandisk and armadillo at 2-3 % (readings 0.66) 0.62-0.76 of their error with the stop.
-// Where the ball is large against the shape instead, an early flat run is shrinkage and MCM
-// must stop: every PU-Net 5k cell reads 0.08-0.47, a sparse sphere 0.05.
+// steps remove noise slowly, at a nearly even pace, which the stop read as shrinkage (a 30k
+// sphere at 2 %, reading 0.66: steps 1, 0.83, 0.76, 0.67, 0.57 of the first, and 29.6 -> 16.9
+// x 1e-3 without the stop; PCPNet cube 3 % and fandisk and armadillo 2-3 %, readings 0.66,
+// 0.60-0.75 of their error with the stop; bench/quality, mcm-noisyball). Where the ball is large against
+// the shape instead, an early flat run is shrinkage and MCM must stop: every PU-Net 5k cell
+// reads 0.08-0.47, a sparse sphere 0.05.
 constexpr double kNoisyBall = 0.55;
 
 // Median displacement between the positions the tree was built over and b.s*, over the points

@@ -91,6 +91,15 @@ void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<dou
   }
 }
 
+double uniform01(std::mt19937& g) {
+  return (g() + 0.5) / 4294967296.0;
+}
+
+double gaussian(std::mt19937& g) {
+  const double u1 = uniform01(g), u2 = uniform01(g);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+}
+
 double json_number(const std::string& json, const std::string& key) {
   const std::string tag = "\"" + key + "\":";
   const std::size_t at = json.find(tag);

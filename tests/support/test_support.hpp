@@ -2,6 +2,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,12 @@ std::string slurp(const std::string& path);
 /// fixed seed), appended to x, y, z.
 void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<double>& x,
                 std::vector<double>& y, std::vector<double>& z);
+
+/// Uniform in [0, 1) and standard Gaussian (Box-Muller) draws from the 32-bit Mersenne
+/// twister, whose output sequence the C++ standard fixes: the same numbers with every standard
+/// library, which std::uniform_real_distribution and std::normal_distribution do not promise.
+double uniform01(std::mt19937& g);
+double gaussian(std::mt19937& g);
 
 /// Run the simfilter CLI with the given argument string; returns the exit code and captures
 /// stdout+stderr into *output.
