@@ -163,17 +163,17 @@ TEST(Featureless, CliReportsTheShareAndRejectsABadOne) {
   ASSERT_EQ(simfilter_test::run_cli("--json info '" + in + "'", &text), 0) << text;
   const double info = simfilter_test::json_number(text, "feature_share");
   EXPECT_LT(info, 0.005) << text;
-  ASSERT_EQ(simfilter_test::run_cli("--json denoise '" + in + "' -o '" + out +
-                                        "' --backend reference --passes 1",
-                                    &text),
-            0)
+  ASSERT_EQ(
+      simfilter_test::run_cli(
+          "--json denoise '" + in + "' -o '" + out + "' --backend reference --passes 1", &text),
+      0)
       << text;
   EXPECT_EQ(simfilter_test::json_number(text, "feature_share"), info) << text;
   std::remove(out.c_str());
-  EXPECT_NE(simfilter_test::run_cli("denoise '" + in + "' -o '" + out +
-                                        "' --backend reference --featureless-share 2",
-                                    &text),
-            0);
+  EXPECT_NE(
+      simfilter_test::run_cli(
+          "denoise '" + in + "' -o '" + out + "' --backend reference --featureless-share 2", &text),
+      0);
   EXPECT_NE(text.find("featureless-share must be in [0, 1]"), std::string::npos) << text;
   std::FILE* f = std::fopen(out.c_str(), "rb");
   EXPECT_EQ(f, nullptr) << "no output on bad parameters";

@@ -229,7 +229,7 @@ TEST(QualityGuard, DefaultDenoiseBeatsBilateralOnSparseSphere) {
 // MCM base must stay (bench/quality/RESULTS.md, "The early stop on dense clouds").
 constexpr std::size_t kDensePoints = 30000;
 struct DenseCase {
-  double noise;     // of the bbox diagonal, per coordinate
+  double noise;      // of the bbox diagonal, per coordinate
   double max_ratio;  // default / base bilateral: this test's measure plus slack
   bool noisy_ball;   // the noise estimate reads above kNoisyBall (0.55) x the radius
 };

@@ -265,8 +265,8 @@ constexpr double kMcmStopFloor = 0.18;
 // steps remove noise slowly, at a nearly even pace, which the stop read as shrinkage (a 30k
 // sphere at 2 %, reading 0.66: steps 1, 0.83, 0.76, 0.67, 0.57 of the first, and 29.6 -> 16.9
 // x 1e-3 without the stop; PCPNet cube 3 % and fandisk and armadillo 2-3 %, readings 0.66,
-// 0.60-0.75 of their error with the stop; bench/quality, mcm-noisyball). Where the ball is large against
-// the shape instead, an early flat run is shrinkage and MCM must stop: every PU-Net 5k cell
+// 0.60-0.75 of their error with the stop; bench/quality, mcm-noisyball). Where the ball is large
+// against the shape instead, an early flat run is shrinkage and MCM must stop: every PU-Net 5k cell
 // reads 0.08-0.47, a sparse sphere 0.05.
 constexpr double kNoisyBall = 0.55;
 
@@ -524,9 +524,9 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   if (on_bilateral_base()) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, built);
   } else {
-    steps = run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span,
-                    p.mcm_stop, &choice.first_step, built,
-                    choice.input_noise > kNoisyBall * sp.radius);
+    steps =
+        run_mcm(run, be, tree, b, sp, p.mcm_iterations, p.threads, f0, f0 + 0.4 * span, p.mcm_stop,
+                &choice.first_step, built, choice.input_noise > kNoisyBall * sp.radius);
     mcm_stopped = steps < p.mcm_iterations;
     // The MCM base moved the median point further than noise can: it removed shape (noise
     // alone moves a point by 0.674 of its deviation at the median; thin parts pulled

@@ -129,23 +129,23 @@ struct DenoiseParams {
                                     ///< the edges and smooth the flats in one go; 0 = sigma_scale
                                     ///< (bench/quality, onepass: 100k cube 2.165 against 2.582 at
                                     ///< 0.325, cylinder 2.260 against 2.714)
-  double sigma_scale_bilateral = 0.35;  ///< sigma_scale of a pass on the bilateral base, unless
-                                        ///< it is the last of several; 0 = sigma_scale
-                                        ///< (bench/quality, sigma-base: PU-Net 5k, nearly all
-                                        ///< on that base, loses 3 cells at 0.3)
-  double sigma_scale_stopped = 0.2;     ///< sigma_scale of a pass whose MCM stopped early (V then
-                                        ///< also holds shrinkage; bench/quality, MCM base: PU-Net
-                                        ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
+  double sigma_scale_bilateral = 0.35;   ///< sigma_scale of a pass on the bilateral base, unless
+                                         ///< it is the last of several; 0 = sigma_scale
+                                         ///< (bench/quality, sigma-base: PU-Net 5k, nearly all
+                                         ///< on that base, loses 3 cells at 0.3)
+  double sigma_scale_stopped = 0.2;      ///< sigma_scale of a pass whose MCM stopped early (V then
+                                         ///< also holds shrinkage; bench/quality, MCM base: PU-Net
+                                         ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
   double featureless_sigma_scale = 2.5;  ///< automatic sigma only: every pass's factor is at
-                                        ///< least this on a cloud without features (its input's
-                                        ///< feature_share below featureless_share): with
-                                        ///< nothing to keep, the widest weights average the
-                                        ///< most (bench/quality, featureless: 100k sphere at
-                                        ///< 0.5 % 0.853 -> 0.765, the swept floor 0.751).
-                                        ///< 0 = off
-  double featureless_share = 0.005;  ///< feature_share below which a cloud has no features
-                                     ///< (the sphere reads under 0.001; every bench shape with
-                                     ///< edges, grooves or thin parts 0.016 or more)
+                                         ///< least this on a cloud without features (its input's
+                                         ///< feature_share below featureless_share): with
+                                         ///< nothing to keep, the widest weights average the
+                                         ///< most (bench/quality, featureless: 100k sphere at
+                                         ///< 0.5 % 0.853 -> 0.765, the swept floor 0.751).
+                                         ///< 0 = off
+  double featureless_share = 0.005;      ///< feature_share below which a cloud has no features
+                                         ///< (the sphere reads under 0.001; every bench shape with
+                                         ///< edges, grooves or thin parts 0.016 or more)
   double self_weight = 1.0;  ///< similarity weight of the point itself among its candidates:
                              ///< > 0 = self_weight x the largest weight of its other candidates
                              ///< (non-local means' usual choice; 1 when all those weights are
