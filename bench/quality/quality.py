@@ -58,20 +58,25 @@ def make_cases(args):
     return cases
 
 
+def run_peers(args, case, methods):
+    """CGAL's filters on one case: jet and / or bilateral at each k (and angle)."""
+    for k in ints(args.ks):
+        if "jet" in methods:
+            m, dt, cmd = H.run_cgal(args.peer, case, "jet", k=k)
+            record(args.exp, case, "cgal-jet", f"k={k}", m, dt, cmd)
+        if "bilateral" in methods:
+            for a in floats(args.angles):
+                m, dt, cmd = H.run_cgal(args.peer, case, "bilateral", k=k, angle=a,
+                                        iters=args.iters, orient=args.orient)
+                record(args.exp, case, "cgal-bilat",
+                       f"k={k} angle={a:g} it={args.iters} {args.orient}", m, dt, cmd)
+
+
 def cmd_peers(args):
     for case in make_cases(args):
         m = case.metrics(case.noisy)
         record(args.exp, case, "noisy", "", m, 0.0, ["-"])
-        for k in ints(args.ks):
-            if "jet" in args.methods:
-                m, dt, cmd = H.run_cgal(args.peer, case, "jet", k=k)
-                record(args.exp, case, "cgal-jet", f"k={k}", m, dt, cmd)
-            if "bilateral" in args.methods:
-                for a in floats(args.angles):
-                    m, dt, cmd = H.run_cgal(args.peer, case, "bilateral", k=k, angle=a,
-                                            iters=args.iters, orient=args.orient)
-                    record(args.exp, case, "cgal-bilat",
-                           f"k={k} angle={a:g} it={args.iters} {args.orient}", m, dt, cmd)
+        run_peers(args, case, args.methods)
 
 
 def parse_grid(items):
@@ -127,6 +132,9 @@ def cmd_real(args):
             case = H.real_case(rel, nf, args.work)
             record(args.exp, case, "noisy", "", case.metrics(case.noisy), 0.0, ["-"])
             for mode in args.modes.split(","):
+                if mode.startswith("cgal-"):  # cgal-jet, cgal-bilateral: the peers, same case
+                    run_peers(args, case, mode[len("cgal-"):])
+                    continue
                 for combo in parse_grid(args.grid if mode != "bilateral" else args.bgrid):
                     opts = dict(fixed) if mode != "bilateral" else {}
                     opts.update(combo)
@@ -246,6 +254,15 @@ def cmd_table(args):
             out.append("<!-- end -->")
             i = j + 1
             continue
+        if line.startswith("<!-- levels:"):  # <!-- levels:OURS|REF|PEER,PEER -->: per noise level
+            ours, ref, peers = line[len("<!-- levels:"):-len(" -->")].strip().split("|")
+            j = i + 1
+            while j < len(text) and text[j] != "<!-- end -->":
+                j += 1
+            out += PS.levels(ours, ref, peers.split(","))
+            out.append("<!-- end -->")
+            i = j + 1
+            continue
         if line.startswith("<!-- table:"):
             spec = line[len("<!-- table:"):-len(" -->")].strip()
             exp, _, kind = spec.partition("|")
@@ -303,14 +320,18 @@ def main():
         p.add_argument("--n", type=int, default=50000)
         p.add_argument("--noise", default="0.005", help="fractions of the bbox diagonal")
 
+    def peer_opts(p):
+        p.add_argument("--peer", default=os.path.join(H.REPO, "build", "bench", "quality",
+                                                      "cgal_peers"))
+        p.add_argument("--ks", default="30")
+        p.add_argument("--angles", default="10,15,20,25,30,45")
+        p.add_argument("--iters", type=int, default=3)
+        p.add_argument("--orient", default="gt")
+
     p = sub.add_parser("peers")
     common(p)
-    p.add_argument("--peer", default=os.path.join(H.REPO, "build", "bench", "quality", "cgal_peers"))
+    peer_opts(p)
     p.add_argument("--methods", default="jet,bilateral")
-    p.add_argument("--ks", default="30")
-    p.add_argument("--angles", default="10,15,20,25,30,45")
-    p.add_argument("--iters", type=int, default=3)
-    p.add_argument("--orient", default="gt")
     p.set_defaults(func=cmd_peers)
 
     p = sub.add_parser("sweep")
@@ -328,7 +349,9 @@ def main():
     p.add_argument("--noise", default="0.01,0.02,0.03", help="fractions of the bounding-sphere radius")
     p.add_argument("--pcpnet", action="store_true")
     p.add_argument("--punet", action="store_true")
-    p.add_argument("--modes", default="denoise,bilateral")
+    p.add_argument("--modes", default="denoise,bilateral",
+                   help="denoise, smooth, bilateral (ours); cgal-jet, cgal-bilateral (peers)")
+    peer_opts(p)
     p.add_argument("--set", nargs="*")
     p.add_argument("--grid", nargs="*")
     p.add_argument("--bgrid", nargs="*")
