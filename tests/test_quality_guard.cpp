@@ -288,11 +288,12 @@ TEST_P(DenseSphere, KeepsEveryMcmStepWhereTheyStillRemoveNoise) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Noise, DenseSphere,
-                         // Measured by this test: 1 % 2.092e-3 / 10.47e-3 (0.200), reading 0.46;
-                         // 2 % 17.20e-3 / 30.15e-3 (0.570), reading 0.66. Before the floor of
-                         // 0.18 and the noisy-ball rule MCM stopped in both and took the
-                         // bilateral base (ratio 1). Bounds: the ratios plus slack.
-                         ::testing::Values(DenseCase{0.01, 0.23, false},
+                         // Measured by this test: 1 % 2.150e-3 / 8.956e-3 (0.240), reading 0.46;
+                         // 2 % 17.26e-3 / 29.55e-3 (0.584), reading 0.66 (the bilateral base
+                         // runs its extra pass, noisy_extra_pass; 10.47e-3 / 30.15e-3 without).
+                         // Before the floor of 0.18 and the noisy-ball rule MCM stopped in both
+                         // and took the bilateral base (ratio 1). Bounds: the ratios plus slack.
+                         ::testing::Values(DenseCase{0.01, 0.26, false},
                                            DenseCase{0.02, 0.62, true}),
                          [](const ::testing::TestParamInfo<DenseCase>& i) {
                            return std::to_string(static_cast<int>(i.param.noise * 100 + 0.5)) +
@@ -430,14 +431,60 @@ TEST_P(PunetGuard, QuadricWidthBeatsTheMcmWidthAndTheBilateral) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, PunetGuard,
-                         // Measured by this test: star 0.735 / 0.905, eight 0.725 / 0.850,
-                         // duck 0.799 / 0.927; the bounds leave about 3 %.
-                         ::testing::Values(PunetCase{"star", 0.76, 0.93},
-                                           PunetCase{"eight", 0.75, 0.875},
-                                           PunetCase{"duck", 0.82, 0.955}),
+                         // Measured by this test: star 0.665 / 0.948, eight 0.581 / 0.842,
+                         // duck 0.728 / 0.962, both runs with their third pass
+                         // (noisy_extra_pass; star 0.735 / 0.905 before it); the bounds leave
+                         // about 3 %.
+                         ::testing::Values(PunetCase{"star", 0.69, 0.975},
+                                           PunetCase{"eight", 0.60, 0.87},
+                                           PunetCase{"duck", 0.75, 0.99}),
                          [](const ::testing::TestParamInfo<PunetCase>& i) {
                            return std::string(i.param.name);
                          });
+
+// A sparse cloud at 3 % noise (noise estimate about 0.33 of the radius) gets a third pass, and it
+// pays; at 1 % (0.12) it keeps two, and --passes 1 stays one.
+TEST(NoisyExtraPass, AThirdPassWhereTheNoiseFillsTheBallOnlyThere) {
+  for (const double frac : {0.03, 0.01}) {
+    PunetCell cell;
+    if (!load_punet("eight", frac, cell)) {
+      if (simfilter_test::in_ci()) FAIL() << "missing data file punet-mc5k/eight.xyz";
+      GTEST_SKIP() << "data file punet-mc5k/eight.xyz not present";
+    }
+    SCOPED_TRACE("eight " + std::to_string(frac) + ", seed " + std::to_string(cell.seed));
+    const simfilter::PointCloud noisy = simfilter::make_cloud(cell.x, cell.y, cell.z);
+    simfilter::DenoiseParams dp;
+    dp.backend = simfilter::Backend::Reference;
+    simfilter::PointCloud ours = noisy, two = noisy, one = noisy;
+    const simfilter::DenoiseReport rep = simfilter::denoise(ours, dp);
+    const double reading = rep.noise / rep.radius;
+    dp.noisy_extra_pass = 0.0;
+    const simfilter::DenoiseReport rep2 = simfilter::denoise(two, dp);
+    dp.noisy_extra_pass = 0.18;
+    dp.passes = 1;
+    const simfilter::DenoiseReport rep1 = simfilter::denoise(one, dp);
+    const double a = surface_rmse(ours, cell.clean, cell.normal);
+    const double b = surface_rmse(two, cell.clean, cell.normal);
+    const std::string msg = "default " + std::to_string(a) + " (" + std::to_string(rep.passes) +
+                            " passes), two passes " + std::to_string(b) + ", noise / radius " +
+                            std::to_string(reading);
+    std::printf("eight %g: %s\n", frac, msg.c_str());
+    EXPECT_EQ(rep.base, "bilateral") << msg;
+    EXPECT_EQ(rep2.passes, 2) << msg;
+    EXPECT_EQ(rep1.passes, 1) << msg;
+    EXPECT_EQ(rep.mcm_steps.size(), static_cast<std::size_t>(rep.passes)) << msg;
+    if (frac > 0.02) {
+      EXPECT_GT(reading, 0.18) << msg;
+      EXPECT_EQ(rep.passes, 3) << msg;
+      // Measured by this test: 9.16e-3 against 11.54e-3 (0.794); bound with 3 % slack.
+      EXPECT_LT(a, 0.82 * b) << msg;
+    } else {
+      EXPECT_LT(reading, 0.18) << msg;
+      EXPECT_EQ(rep.passes, 2) << msg;
+      EXPECT_EQ(a, b) << msg;  // the same two passes
+    }
+  }
+}
 
 // The PU-Net chair at `frac` noise, with the test's own noise: the default run (its progress
 // fractions kept), the run at the same radius with both collapse checks off (the MCM base) and

@@ -31,6 +31,12 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
                   "Whole-filter passes (each on the previous output, sigma re-estimated; 1 pass "
                   "uses --sigma-scale-single)")
       ->capture_default_str();
+  sub->add_option(
+         "--noisy-extra-pass", o->params.noisy_extra_pass,
+         "With --passes 2 or more on the bilateral base: one pass more when the noise "
+         "estimate exceeds this x the radius (sparse, noisy clouds; not where thin walls or a "
+         "collapse check chose that base; 0 = never)")
+      ->capture_default_str();
   sub->add_option("--reach-isolated", o->params.reach_isolated,
                   "Move each isolated point (fewer than 4 in its ball, which the stages leave "
                   "where it is) onto the plane of its 16 nearest filtered points when that "

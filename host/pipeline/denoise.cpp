@@ -150,6 +150,8 @@ void validate(const DenoiseParams& p) {
   if (!(p.rbf_ridge > 0.0) || !std::isfinite(p.rbf_ridge)) bad("rbf-ridge must be > 0");
   if (!(p.frame_gap >= 0.0) || !std::isfinite(p.frame_gap)) bad("frame-gap must be >= 0");
   if (p.passes < 1 || p.passes > 100) bad("passes must be in [1, 100]");
+  if (!(p.noisy_extra_pass >= 0.0) || !std::isfinite(p.noisy_extra_pass))
+    bad("noisy-extra-pass must be >= 0 (0 = never)");
   if (!(p.mcm_stop >= 0.0) || !std::isfinite(p.mcm_stop)) bad("mcm-stop must be >= 0 (0 = off)");
   if (!(p.mcm_collapse >= 0.0) || !std::isfinite(p.mcm_collapse))
     bad("mcm-collapse must be >= 0 (0 = off)");
@@ -477,6 +479,34 @@ bool output_collapsed(const Buffers& b, const DenoiseParams& p, BaseChoice& choi
   choice.collapse = true;
   choice.reason = "output collapse";
   return true;
+}
+
+// The input's noise estimate, read once: the bilateral base reads it from the first pass's tree;
+// else from a tree of its own over the cloud, which must still hold the input (non-finite
+// points are not indexed).
+double input_noise(BaseChoice& choice, const PointCloud& cloud, float radius, int threads) {
+  if (choice.input_noise < 0.0) {
+    Octree input;
+    input.build(cloud.x.data(), cloud.y.data(), cloud.z.data(), cloud.size(), radius, threads);
+    choice.input_noise = estimate_noise(input, radius);
+  }
+  return choice.input_noise;
+}
+
+// After the first pass: one pass more on a sparse, noisy cloud (DenoiseParams::noisy_extra_pass)?
+// The input's noise estimate against the radius tells how much noise a ball of the cloud still
+// averages over; two passes on the bilateral base leave some where it is large (bench/quality,
+// extra pass: on PU-Net 5k a third pass lowers the RMSE of nearly every cell above 0.18 x the
+// radius and raises most below 0.15). Not where the base is bilateral for thin parts (walls,
+// either collapse check): a third pass pulls them together (casting 1 %, chair 1 / 2 %: +7 /
+// +5 / +1 %).
+bool extra_pass(const DenoiseParams& p, BaseChoice& choice, const PointCloud& cloud, float radius) {
+  const bool bilateral =
+      p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral);
+  if (p.passes < 2 || !(p.noisy_extra_pass > 0.0) || !bilateral || choice.collapse ||
+      thin_walls_found(choice))
+    return false;
+  return input_noise(choice, cloud, radius, p.threads) > p.noisy_extra_pass * radius;
 }
 
 // The filter up to the descriptors (and sigma) for one pass: smooth base, the smooth cloud's
@@ -851,13 +881,14 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   BaseChoice choice;
   Octree tree;
   Buffers b;
-  for (int pass = 0; pass < params.passes; ++pass) {
-    const double f0 = 0.05 + 0.95 * pass / params.passes;
-    const double f1 = 0.05 + 0.95 * (pass + 1) / params.passes;
+  int passes = params.passes;  // noisy_extra_pass may add one, decided after the first
+  for (int pass = 0; pass < passes; ++pass) {
+    const double f0 = 0.05 + 0.95 * pass / passes;
+    const double f1 = 0.05 + 0.95 * (pass + 1) / passes;
     load_positions(b, x, y, z, inx, iny, inz);
     for (auto* v : {&x, &y, &z}) std::vector<float>().swap(*v);
     const int steps = run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0),
-                                   choice, pass > 0 && pass + 1 == params.passes);
+                                   choice, pass > 0 && pass + 1 == passes);
     s.report.passes = pass + 1;
     s.report.mcm_steps.push_back(steps);
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
@@ -881,6 +912,8 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
       std::fill(ever.begin(), ever.end(), std::uint8_t{0});
       s.report.mcm_steps.clear();
       pass = -1;
+    } else if (pass == 0 && extra_pass(params, choice, cloud, sp.radius)) {
+      ++passes;  // the first pass is never the last of several: it ran as it would have
     }
   }
   s.report.octree_level = tree.grid().level;
@@ -895,17 +928,10 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   if (params.reach_isolated)
     run.timed("isolated", nullptr, [&] {
       if (count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM) == 0) return;
-      // The input's noise bounds how far a noise tail can lie. The bilateral base has it
-      // already; else from the input (the cloud is still the input here; non-finite points
-      // are not indexed).
-      if (choice.input_noise < 0.0) {
-        Octree input;
-        input.build(cloud.x.data(), cloud.y.data(), cloud.z.data(), cloud.size(), s.radius,
-                    params.threads);
-        choice.input_noise = estimate_noise(input, s.radius);
-      }
+      // The input's noise bounds how far a noise tail can lie (the cloud is still the input).
       s.report.reached =
-          reach_isolated(x, y, z, ever, s.radius, choice.input_noise, params.threads);
+          reach_isolated(x, y, z, ever, s.radius,
+                         input_noise(choice, cloud, s.radius, params.threads), params.threads);
     });
   s.report.sigma = sp.sigma;
   report_choice(s.report, choice, params);

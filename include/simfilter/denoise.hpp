@@ -129,10 +129,12 @@ struct DenoiseParams {
                                     ///< the edges and smooth the flats in one go; 0 = sigma_scale
                                     ///< (bench/quality, onepass: 100k cube 2.165 against 2.582 at
                                     ///< 0.325, cylinder 2.260 against 2.714)
-  double sigma_scale_bilateral = 0.35;   ///< sigma_scale of a pass on the bilateral base, unless
+  double sigma_scale_bilateral = 0.3;    ///< sigma_scale of a pass on the bilateral base, unless
                                          ///< it is the last of several; 0 = sigma_scale
-                                         ///< (bench/quality, sigma-base: PU-Net 5k, nearly all
-                                         ///< on that base, loses 3 cells at 0.3)
+                                         ///< (bench/quality, extra pass: PU-Net 5k, nearly all
+                                         ///< on that base, with noisy_extra_pass: geometric-mean
+                                         ///< ratio 0.769 at 0.3, 0.768 at 0.25, 0.775 at 0.35,
+                                         ///< where 2 cells end worse than the noisy input)
   double sigma_scale_stopped = 0.2;      ///< sigma_scale of a pass whose MCM stopped early (V then
                                          ///< also holds shrinkage; bench/quality, MCM base: PU-Net
                                          ///< 48 of 60 cells, 44 at 0.3, 36 at 0.5)
@@ -180,8 +182,19 @@ struct DenoiseParams {
                            ///< costs the cube and cylinder 5-6% RMSE, hence off)
   NormalOrientation orientation = NormalOrientation::Auto;  ///< sign convention of normals
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
-  int passes = 2;              ///< whole-filter passes (>1: sigma re-estimated each pass;
-                               ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
+  int passes = 2;  ///< whole-filter passes (>1: sigma re-estimated each pass;
+                   ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
+
+  double noisy_extra_pass = 0.18;  ///< with passes >= 2 on the bilateral base: one pass more
+                                   ///< when the input's noise estimate exceeds this x the radius
+                                   ///< (sparse, noisy clouds, where two passes leave noise;
+                                   ///< bench/quality, extra pass: with sigma_scale_bilateral
+                                   ///< 0.3, PU-Net 5k geometric-mean ratio 0.798 -> 0.767, 59
+                                   ///< of 60 cells as before, 3 % cells 0.835 -> 0.761; the
+                                   ///< thresholds 0.12-0.22 give 0.769-0.771). Not where thin
+                                   ///< walls or a collapse check chose that base: a third pass
+                                   ///< pulls thin parts together. 0 = never
+
   bool reach_isolated = true;  ///< after the passes, move each isolated point (fewer than 4 in
                                ///< its ball at some stage, so left where it was: a noise tail
                                ///< more than about a radius off the surface) onto the plane of
@@ -257,8 +270,8 @@ struct DenoiseReport {
                                 ///< compares it); negative = not read (sigma given, or
                                 ///< featureless_sigma_scale 0)
   int octree_level = 0;
-  int passes = 0;              ///< whole-filter passes run (a later pass whose MCM is pure
-                               ///< shrinkage from its second step on is not run)
+  int passes = 0;              ///< whole-filter passes run (DenoiseParams::passes, or one
+                               ///< more: DenoiseParams::noisy_extra_pass)
   std::vector<int> mcm_steps;  ///< MCM steps kept in each pass run (mcm_stop may end MCM
                                ///< early; 0: the pass used the bilateral base)
   std::size_t points = 0;
