@@ -168,15 +168,23 @@ def load_real(rel):
     return a[:, :3], nrm
 
 
-def real_case(rel, noise_frac, workdir, k=30):
-    """Noise std = noise_frac x bounding-sphere radius (max distance from the bbox centre)."""
+def real_case(rel, noise_frac, workdir, k=30, subsample=0):
+    """Noise std = noise_frac x bounding-sphere radius (max distance from the bbox centre).
+    subsample > 0: a fixed random subset of that many clean points first (name gains _sNk)."""
     clean, nrm = load_real(rel)
     nrm = nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
+    base = os.path.splitext(os.path.basename(rel))[0]
+    seed = seed_of(rel, noise_frac)
+    if 0 < subsample < len(clean):
+        keep = np.sort(np.random.default_rng(seed_of(rel, subsample)).choice(
+            len(clean), subsample, replace=False))
+        clean, nrm = clean[keep], nrm[keep]
+        base += f"_s{subsample // 1000}k"
+        seed = seed_of(rel, subsample, noise_frac)
     centre = 0.5 * (clean.min(0) + clean.max(0))
     rad = float(np.linalg.norm(clean - centre, axis=1).max())
-    base = os.path.splitext(os.path.basename(rel))[0]
     name = f"{base}_n{noise_frac * 100:g}r"
-    return Case(name, clean, nrm, noise_frac * rad, seed_of(rel, noise_frac), k=k, workdir=workdir)
+    return Case(name, clean, nrm, noise_frac * rad, seed, k=k, workdir=workdir)
 
 
 def _run(cmd, timeout=3600):

@@ -127,9 +127,10 @@ def cmd_real(args):
         folder = os.path.join(H.DATA, "punet-mc5k")
         sets += ["punet-mc5k/" + f for f in sorted(os.listdir(folder)) if f.endswith(".xyz")]
     fixed = dict(parse_grid(args.set)[0])
-    for rel in sets:
+    subs = ints(args.subsample) if args.subsample else [0]
+    for rel, sub in itertools.product(sets, subs):
         for nf in floats(args.noise):
-            case = H.real_case(rel, nf, args.work)
+            case = H.real_case(rel, nf, args.work, subsample=sub)
             record(args.exp, case, "noisy", "", case.metrics(case.noisy), 0.0, ["-"])
             for mode in args.modes.split(","):
                 if mode.startswith("cgal-"):  # cgal-jet, cgal-bilateral: the peers, same case
@@ -349,6 +350,9 @@ def main():
     p.add_argument("--noise", default="0.01,0.02,0.03", help="fractions of the bounding-sphere radius")
     p.add_argument("--pcpnet", action="store_true")
     p.add_argument("--punet", action="store_true")
+    p.add_argument("--subsample", default="",
+                   help="point counts, comma separated: each shape at a fixed random subset of "
+                        "that many points (0 or empty: all)")
     p.add_argument("--modes", default="denoise,bilateral",
                    help="denoise, smooth, bilateral (ours); cgal-jet, cgal-bilateral (peers)")
     peer_opts(p)
