@@ -316,7 +316,8 @@ TEST(PipelineInvariants, BadParametersAreUsageErrors) {
        {std::pair{&DenoiseParams::sigma_scale_last, "sigma_scale_last"},
         std::pair{&DenoiseParams::sigma_scale_bilateral, "sigma_scale_bilateral"},
         std::pair{&DenoiseParams::sigma_scale_single, "sigma_scale_single"},
-        std::pair{&DenoiseParams::base_sigma_n, "base_sigma_n"}})
+        std::pair{&DenoiseParams::base_sigma_n, "base_sigma_n"},
+        std::pair{&DenoiseParams::noisy_extra_pass, "noisy_extra_pass"}})
     for (double v : {-1e-3, -0.1, std::nan("")}) {
       p = reference_params();
       p.*field = v;

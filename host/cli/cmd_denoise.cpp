@@ -29,7 +29,7 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
   add_descriptor_options(sub, *o);
   sub->add_option("--passes", o->params.passes,
                   "Whole-filter passes (each on the previous output, sigma re-estimated; 1 pass "
-                  "uses --sigma-scale-single)")
+                  "uses --sigma-scale-single; --noisy-extra-pass may add one)")
       ->capture_default_str();
   sub->add_option(
          "--noisy-extra-pass", o->params.noisy_extra_pass,
