@@ -290,7 +290,7 @@ TEST_P(DenseSphere, KeepsEveryMcmStepWhereTheyStillRemoveNoise) {
 INSTANTIATE_TEST_SUITE_P(Noise, DenseSphere,
                          // Measured by this test: 1 % 2.150e-3 / 8.956e-3 (0.240), reading 0.46;
                          // 2 % 17.26e-3 / 29.55e-3 (0.584), reading 0.66 (the bilateral base
-                         // runs its extra pass, noisy_extra_pass; 10.47e-3 / 30.15e-3 without).
+                         // runs its extra pass, noisy_extra_pass; 10.47e-3 / 30.15e-3 before it).
                          // Before the floor of 0.18 and the noisy-ball rule MCM stopped in both
                          // and took the bilateral base (ratio 1). Bounds: the ratios plus slack.
                          ::testing::Values(DenseCase{0.01, 0.26, false},
