@@ -131,6 +131,30 @@ TEST(NoiseEstimate, IsTheBilateralBaseWidthUnlessOneIsGiven) {
   EXPECT_EQ(simfilter::denoise(c, p).base_sigma_n, 0.0) << "seed " << seed;
 }
 
+TEST(NoiseEstimate, TheSampledReadingsAreTheSameOnAnyThreadCount) {
+  // The three readings of the base choice share out their sampled balls among workers; each
+  // ball is read alone, so the thread count must not move a bit of any of them.
+  const unsigned seed = 4600;
+  const Points p = noisy_sphere(60000, 0.01, seed);
+  const float radius = 0.05f;
+  Octree tree;
+  tree.build(p.x.data(), p.y.data(), p.z.data(), p.x.size(), radius, 1);
+  const double noise = estimate_noise(tree, radius, 1);
+  const double share = simfilter::feature_share(tree, radius, 1);
+  const simfilter::ThinWalls walls = simfilter::detect_thin_walls(tree, radius, 1);
+  ASSERT_GT(noise, 0.0) << "seed " << seed;
+  ASSERT_GT(walls.balls, 1000u) << "seed " << seed;
+  ASSERT_GT(walls.fraction, 0.0) << "seed " << seed << ": some balls split, so the gaps count";
+  for (const int threads : {2, 3, 7, 0}) {
+    EXPECT_EQ(estimate_noise(tree, radius, threads), noise) << threads << " threads, seed " << seed;
+    EXPECT_EQ(simfilter::feature_share(tree, radius, threads), share) << threads << " threads";
+    const simfilter::ThinWalls w = simfilter::detect_thin_walls(tree, radius, threads);
+    EXPECT_EQ(w.balls, walls.balls) << threads << " threads, seed " << seed;
+    EXPECT_EQ(w.fraction, walls.fraction) << threads << " threads, seed " << seed;
+    EXPECT_EQ(w.gap, walls.gap) << threads << " threads, seed " << seed;
+  }
+}
+
 TEST(NoiseEstimate, InfoReportsIt) {
   // `simfilter info` builds the octree at the k = 30 radius and reports the estimate, what a
   // user would pass a multiple of as --base-sigma-n.

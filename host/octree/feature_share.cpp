@@ -2,10 +2,12 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <simfilter/octree.hpp>
 
 #include "common/median.hpp"
 #include "common/quadric_fit.hpp"
+#include "sample_map.hpp"
 
 namespace simfilter {
 
@@ -19,10 +21,11 @@ constexpr float kBallRadii = 3.0f;        // ball radius, in filter radii (about
 // residual is the noise, read from about 270 points at k = 30: its relative spread is about
 // 1 / sqrt(2 x 264) = 4.4 %, so 1.15 is 3.4 deviations, crossed by about 0.03 % of the balls.
 constexpr double kMisfit = 1.15;
+constexpr std::size_t kSamplesPerWorker = 256;  // a ball of about 270 points per sample
 
 }  // namespace
 
-double feature_share(const Octree& tree, float radius) {
+double feature_share(const Octree& tree, float radius, int threads) {
   const std::size_t n = tree.num_points();
   if (n < kMinBall || !(radius > 0.f)) return 1.0;
   const auto& X = tree.sorted_x();
@@ -30,25 +33,29 @@ double feature_share(const Octree& tree, float radius) {
   const auto& Z = tree.sorted_z();
   const std::size_t stride = (n + kMaxSample - 1) / kMaxSample;  // sorted order: spread in space
   const float r = kBallRadii * radius;
-  std::vector<std::uint32_t> ball;
-  std::vector<double> residual;
-  Eigen::MatrixXd d;
-  for (std::size_t k = 0; k < n; k += stride) {
-    ball.clear();
-    tree.ball(X[k], Y[k], Z[k], r, ball);
-    const std::size_t m = ball.size();
-    if (m < kMinBall) continue;
-    // Offsets from the ball's centre in units of its radius (double: the heights are a small
-    // fraction of the coordinates; unit scale keeps the normal equations well conditioned).
-    d.resize(static_cast<Eigen::Index>(m), 3);
-    for (std::size_t j = 0; j < m; ++j) {
-      const std::uint32_t q = ball[j];
-      d.row(static_cast<Eigen::Index>(j)) << double(X[q]) - X[k], double(Y[q]) - Y[k],
-          double(Z[q]) - Z[k];
-    }
-    d /= static_cast<double>(r);
-    residual.push_back(quadric_residual(d));
-  }
+  struct Scratch {
+    std::vector<std::uint32_t> ball;
+    Eigen::MatrixXd d;
+  };
+  const std::vector<double> residual = octree_detail::map_samples<double, Scratch>(
+      n, stride, threads, kSamplesPerWorker,
+      [&](std::size_t k, Scratch& s) -> std::optional<double> {
+        s.ball.clear();
+        tree.ball(X[k], Y[k], Z[k], r, s.ball);
+        const std::size_t m = s.ball.size();
+        if (m < kMinBall) return std::nullopt;
+        // Offsets from the ball's centre in units of its radius (double: the heights are a
+        // small fraction of the coordinates; unit scale keeps the normal equations well
+        // conditioned).
+        s.d.resize(static_cast<Eigen::Index>(m), 3);
+        for (std::size_t j = 0; j < m; ++j) {
+          const std::uint32_t q = s.ball[j];
+          s.d.row(static_cast<Eigen::Index>(j)) << double(X[q]) - X[k], double(Y[q]) - Y[k],
+              double(Z[q]) - Z[k];
+        }
+        s.d /= static_cast<double>(r);
+        return quadric_residual(s.d);
+      });
   if (residual.size() < kMinRead) return 1.0;
   std::vector<double> sorted = residual;
   const double mid = median(sorted);

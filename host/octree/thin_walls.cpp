@@ -2,10 +2,12 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <simfilter/octree.hpp>
 
 #include "common/median.hpp"
 #include "common/plane_fit.hpp"
+#include "sample_map.hpp"
 
 namespace simfilter {
 
@@ -14,6 +16,7 @@ namespace {
 constexpr std::size_t kMaxSample = 5000;  // balls per cloud: a share of 10 % read within 0.4 %
 constexpr std::size_t kMinBall = 10;      // fewer points: no split worth reading
 constexpr double kMinSide = 0.2;          // each sheet holds at least this share of the ball
+constexpr std::size_t kSamplesPerWorker = 512;  // a ball of about 30 points per sample
 // Separation of the two groups, sqrt(2) |mean gap| / sqrt(var1 + var2) (Ashman's D). The best
 // two-group split of one Gaussian slab's heights reads high in small balls: the 98th
 // percentile of D over flat noisy disks of m points (bench/quality/walls.py null) is kNullD98; a
@@ -38,7 +41,7 @@ double separated_above(std::size_t m) {
 
 }  // namespace
 
-ThinWalls detect_thin_walls(const Octree& tree, float radius) {
+ThinWalls detect_thin_walls(const Octree& tree, float radius, int threads) {
   ThinWalls out;
   const std::size_t n = tree.num_points();
   if (n < kMinBall) return out;
@@ -46,46 +49,54 @@ ThinWalls detect_thin_walls(const Octree& tree, float radius) {
   const auto& Y = tree.sorted_y();
   const auto& Z = tree.sorted_z();
   const std::size_t stride = (n + kMaxSample - 1) / kMaxSample;  // sorted order: spread in space
-  std::vector<std::uint32_t> ball;
-  std::vector<double> h, gaps;
-  std::size_t read = 0;
-  for (std::size_t k = 0; k < n; k += stride) {
-    ball.clear();
-    tree.ball(X[k], Y[k], Z[k], radius, ball);
-    const std::size_t m = ball.size();
-    if (m < kMinBall) continue;
-    // Heights along the ball's PCA normal (about its centroid, in double: the heights are a
-    // small fraction of the coordinates).
-    const PlaneFit f = fit_plane(X, Y, Z, m, [&](std::size_t j) { return ball[j]; });
-    h.clear();
-    for (const std::uint32_t q : ball)
-      h.push_back((Eigen::Vector3d(X[q], Y[q], Z[q]) - f.centroid).dot(f.normal));
-    std::sort(h.begin(), h.end());
-    ++read;
-    // The two-group split of the sorted heights with the least within-group sum of squares
-    // (prefix sums: every split point in O(1)).
-    const auto lo = static_cast<std::size_t>(std::ceil(kMinSide * static_cast<double>(m)));
-    if (lo < 1 || m < 2 * lo) continue;
-    double s = 0.0, s2 = 0.0;
-    for (const double v : h) s += v, s2 += v * v;
-    double ls = 0.0, ls2 = 0.0, best = INFINITY, gap = 0.0, sep = 0.0;
-    for (std::size_t j = 0; j + lo < m; ++j) {
-      ls += h[j];
-      ls2 += h[j] * h[j];
-      const std::size_t nl = j + 1, nr = m - nl;
-      if (nl < lo) continue;
-      const double ml = ls / nl, mr = (s - ls) / nr;
-      const double wl = std::max(ls2 - nl * ml * ml, 0.0),
-                   wr = std::max((s2 - ls2) - nr * mr * mr, 0.0);
-      if (wl + wr < best) {
-        best = wl + wr;
-        gap = mr - ml;
-        const double var = wl / nl + wr / nr;
-        sep = var > 0.0 ? std::sqrt(2.0) * gap / std::sqrt(var) : (gap > 0.0 ? INFINITY : 0.0);
-      }
-    }
-    if (sep > separated_above(m)) gaps.push_back(gap);
-  }
+  struct Scratch {
+    std::vector<std::uint32_t> ball;
+    std::vector<double> h;
+  };
+  // Per ball read: the gap between its two sheets, or NaN where it holds one.
+  const std::vector<double> split = octree_detail::map_samples<double, Scratch>(
+      n, stride, threads, kSamplesPerWorker,
+      [&](std::size_t k, Scratch& s) -> std::optional<double> {
+        s.ball.clear();
+        tree.ball(X[k], Y[k], Z[k], radius, s.ball);
+        const std::size_t m = s.ball.size();
+        if (m < kMinBall) return std::nullopt;
+        // Heights along the ball's PCA normal (about its centroid, in double: the heights are a
+        // small fraction of the coordinates).
+        const PlaneFit f = fit_plane(X, Y, Z, m, [&](std::size_t j) { return s.ball[j]; });
+        auto& h = s.h;
+        h.clear();
+        for (const std::uint32_t q : s.ball)
+          h.push_back((Eigen::Vector3d(X[q], Y[q], Z[q]) - f.centroid).dot(f.normal));
+        std::sort(h.begin(), h.end());
+        // The two-group split of the sorted heights with the least within-group sum of squares
+        // (prefix sums: every split point in O(1)).
+        const auto lo = static_cast<std::size_t>(std::ceil(kMinSide * static_cast<double>(m)));
+        if (lo < 1 || m < 2 * lo) return NAN;
+        double sum = 0.0, sum2 = 0.0;
+        for (const double v : h) sum += v, sum2 += v * v;
+        double ls = 0.0, ls2 = 0.0, best = INFINITY, gap = 0.0, sep = 0.0;
+        for (std::size_t j = 0; j + lo < m; ++j) {
+          ls += h[j];
+          ls2 += h[j] * h[j];
+          const std::size_t nl = j + 1, nr = m - nl;
+          if (nl < lo) continue;
+          const double ml = ls / nl, mr = (sum - ls) / nr;
+          const double wl = std::max(ls2 - nl * ml * ml, 0.0),
+                       wr = std::max((sum2 - ls2) - nr * mr * mr, 0.0);
+          if (wl + wr < best) {
+            best = wl + wr;
+            gap = mr - ml;
+            const double var = wl / nl + wr / nr;
+            sep = var > 0.0 ? std::sqrt(2.0) * gap / std::sqrt(var) : (gap > 0.0 ? INFINITY : 0.0);
+          }
+        }
+        return sep > separated_above(m) ? gap : NAN;
+      });
+  const std::size_t read = split.size();
+  std::vector<double> gaps;
+  for (const double g : split)
+    if (!std::isnan(g)) gaps.push_back(g);
   out.balls = read;
   if (read == 0) return out;
   out.fraction = static_cast<double>(gaps.size()) / static_cast<double>(read);

@@ -432,7 +432,8 @@ void run_bilateral_base(Run& run, StageBackend& be, Octree& tree, Buffers& b, St
           if (p.base_sigma_n > 0.0) {
             choice.first_width = p.base_sigma_n;
           } else {  // the first pass's tree holds the input: reach_isolated reuses it
-            if (choice.input_noise < 0.0) choice.input_noise = estimate_noise(tree, sp.radius);
+            if (choice.input_noise < 0.0)
+              choice.input_noise = estimate_noise(tree, sp.radius, p.threads);
             // MCM pulled thin parts together: they read as noise in the estimate as well.
             choice.first_width =
                 (choice.collapse ? std::min(p.base_sigma_n_scale, p.collapse_sigma_n_scale)
@@ -488,7 +489,7 @@ double input_noise(BaseChoice& choice, const PointCloud& cloud, float radius, in
   if (choice.input_noise < 0.0) {
     Octree input;
     input.build(cloud.x.data(), cloud.y.data(), cloud.z.data(), cloud.size(), radius, threads);
-    choice.input_noise = estimate_noise(input, radius);
+    choice.input_noise = estimate_noise(input, radius, threads);
   }
   return choice.input_noise;
 }
@@ -536,11 +537,12 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   }
   if (shape && choice.feature_share < 0.0)
     run.timed("base_choice", nullptr,
-              [&] { choice.feature_share = feature_share(tree, sp.radius); });
+              [&] { choice.feature_share = feature_share(tree, sp.radius, p.threads); });
   if (walls) {
     // MCM pulls the two sheets of a wall thinner than the ball together; the bilateral base,
     // with its width under their gap, keeps them apart.
-    run.timed("base_choice", nullptr, [&] { choice.walls = detect_thin_walls(tree, sp.radius); });
+    run.timed("base_choice", nullptr,
+              [&] { choice.walls = detect_thin_walls(tree, sp.radius, p.threads); });
     if (p.base == SmoothBase::Auto && thin_walls_found(choice)) {
       choice.bilateral = true;
       choice.reason = "thin walls";
@@ -550,7 +552,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   // base reuse it.
   if ((checks || gauge) && !choice.bilateral && choice.input_noise < 0.0)
     run.timed("base_choice", nullptr,
-              [&] { choice.input_noise = estimate_noise(tree, sp.radius); });
+              [&] { choice.input_noise = estimate_noise(tree, sp.radius, p.threads); });
   if (on_bilateral_base()) {
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, built);
   } else {

@@ -117,8 +117,8 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
 /// 0.1-1 % noise; parts thinner than the spacing read high). What the bilateral smooth base's
 /// automatic width is scaled from. `radius`: where the neighbour search starts (widened twice
 /// at most, to 4 x; a point with fewer than 16 within that is left out). 0 for fewer than 16
-/// points. Deterministic.
-double estimate_noise(const Octree& tree, float radius);
+/// points. Deterministic, whatever `threads` (0 = all hardware threads).
+double estimate_noise(const Octree& tree, float radius, int threads = 0);
 
 /// How much of the shape a smooth height field cannot describe: over a fixed-stride sample of at
 /// most 5,000 of the points the tree indexes, a quadric height fit (6 terms, over the ball's PCA
@@ -127,8 +127,8 @@ double estimate_noise(const Octree& tree, float radius);
 /// grooves and thin parts misfit: 0.13-0.47 on the bench's 100k cube, cylinder and plate, 0.016
 /// and up on the PU-Net shapes; a sphere reads below 0.001, its balls misfitting only by the
 /// residual's own spread. 1 when fewer than 100 balls were read or every residual is 0.
-/// Deterministic.
-double feature_share(const Octree& tree, float radius);
+/// Deterministic, whatever `threads` (0 = all hardware threads).
+double feature_share(const Octree& tree, float radius, int threads = 0);
 
 /// What detect_thin_walls found.
 struct ThinWalls {
@@ -144,8 +144,8 @@ struct ThinWalls {
 /// mean gap / sqrt(sum of the variances)) exceeds what one flat noisy sheet reaches in 2 % of
 /// balls of its size, and 4 (that 2 % at 30 points). Smooth noisy surfaces read so in 2-5 % of
 /// their balls; a cloud whose walls lie about 4.5 noise deviations apart within the ball in
-/// about 20 %. Deterministic.
-ThinWalls detect_thin_walls(const Octree& tree, float radius);
+/// about 20 %. Deterministic, whatever `threads` (0 = all hardware threads).
+ThinWalls detect_thin_walls(const Octree& tree, float radius, int threads = 0);
 
 /// Mean nearest-neighbour spacing of a fixed-seed sample (for `simfilter info`).
 float estimate_spacing(const float* x, const float* y, const float* z, std::size_t n,
