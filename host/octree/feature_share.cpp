@@ -2,7 +2,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <optional>
 #include <simfilter/octree.hpp>
 
 #include "common/median.hpp"
@@ -31,30 +30,22 @@ double feature_share(const Octree& tree, float radius, int threads) {
   const auto& X = tree.sorted_x();
   const auto& Y = tree.sorted_y();
   const auto& Z = tree.sorted_z();
-  const std::size_t stride = (n + kMaxSample - 1) / kMaxSample;  // sorted order: spread in space
   const float r = kBallRadii * radius;
-  struct Scratch {
-    std::vector<std::uint32_t> ball;
-    Eigen::MatrixXd d;
-  };
-  const std::vector<double> residual = octree_detail::map_samples<double, Scratch>(
-      n, stride, threads, kSamplesPerWorker,
-      [&](std::size_t k, Scratch& s) -> std::optional<double> {
-        s.ball.clear();
-        tree.ball(X[k], Y[k], Z[k], r, s.ball);
-        const std::size_t m = s.ball.size();
-        if (m < kMinBall) return std::nullopt;
+  const std::vector<double> residual = octree_detail::map_balls<double, Eigen::MatrixXd>(
+      tree, r, kMaxSample, kMinBall, threads, kSamplesPerWorker,
+      [&](std::size_t k, const std::vector<std::uint32_t>& ball, Eigen::MatrixXd& d) {
         // Offsets from the ball's centre in units of its radius (double: the heights are a
         // small fraction of the coordinates; unit scale keeps the normal equations well
         // conditioned).
-        s.d.resize(static_cast<Eigen::Index>(m), 3);
+        const std::size_t m = ball.size();
+        d.resize(static_cast<Eigen::Index>(m), 3);
         for (std::size_t j = 0; j < m; ++j) {
-          const std::uint32_t q = s.ball[j];
-          s.d.row(static_cast<Eigen::Index>(j)) << double(X[q]) - X[k], double(Y[q]) - Y[k],
+          const std::uint32_t q = ball[j];
+          d.row(static_cast<Eigen::Index>(j)) << double(X[q]) - X[k], double(Y[q]) - Y[k],
               double(Z[q]) - Z[k];
         }
-        s.d /= static_cast<double>(r);
-        return quadric_residual(s.d);
+        d /= static_cast<double>(r);
+        return quadric_residual(d);
       });
   if (residual.size() < kMinRead) return 1.0;
   std::vector<double> sorted = residual;

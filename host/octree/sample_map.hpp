@@ -1,6 +1,7 @@
 // sample_map.hpp: one result per sampled point of a tree, computed on worker threads, in order.
 #pragma once
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <vector>
 
@@ -26,6 +27,29 @@ std::vector<R> map_samples(std::size_t n, std::size_t stride, int threads,
   std::vector<R> all;
   for (auto& p : parts) all.insert(all.end(), p.begin(), p.end());
   return all;
+}
+
+/// map_samples over balls: the ball of radius r about each of at most max_sample points of the
+/// tree (a fixed stride through its sorted order, so spread in space), and where it holds at
+/// least min_ball points, fn(k, ball, scratch); the results in order.
+template <class R, class Scratch, class F>
+std::vector<R> map_balls(const Octree& tree, float r, std::size_t max_sample, std::size_t min_ball,
+                         int threads, std::size_t min_per_worker, F&& fn) {
+  const std::size_t n = tree.num_points();
+  const auto& X = tree.sorted_x();
+  const auto& Y = tree.sorted_y();
+  const auto& Z = tree.sorted_z();
+  struct Local {
+    std::vector<std::uint32_t> ball;
+    Scratch scratch;
+  };
+  return map_samples<R, Local>(n, (n + max_sample - 1) / max_sample, threads, min_per_worker,
+                               [&](std::size_t k, Local& l) -> std::optional<R> {
+                                 l.ball.clear();
+                                 tree.ball(X[k], Y[k], Z[k], r, l.ball);
+                                 if (l.ball.size() < min_ball) return std::nullopt;
+                                 return fn(k, l.ball, l.scratch);
+                               });
 }
 
 }  // namespace simfilter::octree_detail

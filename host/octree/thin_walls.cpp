@@ -2,7 +2,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <optional>
 #include <simfilter/octree.hpp>
 
 #include "common/median.hpp"
@@ -48,25 +47,16 @@ ThinWalls detect_thin_walls(const Octree& tree, float radius, int threads) {
   const auto& X = tree.sorted_x();
   const auto& Y = tree.sorted_y();
   const auto& Z = tree.sorted_z();
-  const std::size_t stride = (n + kMaxSample - 1) / kMaxSample;  // sorted order: spread in space
-  struct Scratch {
-    std::vector<std::uint32_t> ball;
-    std::vector<double> h;
-  };
   // Per ball read: the gap between its two sheets, or NaN where it holds one.
-  const std::vector<double> split = octree_detail::map_samples<double, Scratch>(
-      n, stride, threads, kSamplesPerWorker,
-      [&](std::size_t k, Scratch& s) -> std::optional<double> {
-        s.ball.clear();
-        tree.ball(X[k], Y[k], Z[k], radius, s.ball);
-        const std::size_t m = s.ball.size();
-        if (m < kMinBall) return std::nullopt;
+  const std::vector<double> split = octree_detail::map_balls<double, std::vector<double>>(
+      tree, radius, kMaxSample, kMinBall, threads, kSamplesPerWorker,
+      [&](std::size_t, const std::vector<std::uint32_t>& ball, std::vector<double>& h) -> double {
+        const std::size_t m = ball.size();
         // Heights along the ball's PCA normal (about its centroid, in double: the heights are a
         // small fraction of the coordinates).
-        const PlaneFit f = fit_plane(X, Y, Z, m, [&](std::size_t j) { return s.ball[j]; });
-        auto& h = s.h;
+        const PlaneFit f = fit_plane(X, Y, Z, m, [&](std::size_t j) { return ball[j]; });
         h.clear();
-        for (const std::uint32_t q : s.ball)
+        for (const std::uint32_t q : ball)
           h.push_back((Eigen::Vector3d(X[q], Y[q], Z[q]) - f.centroid).dot(f.normal));
         std::sort(h.begin(), h.end());
         // The two-group split of the sorted heights with the least within-group sum of squares
