@@ -475,6 +475,32 @@ TEST(OctreeEstimate, RadiusIsTheSmallestReachingKOnTheSample) {
   EXPECT_EQ(simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), 1), 0.f);
 }
 
+TEST(OctreeEstimate, RadiusIsTheSameOnAnyThreadCountAndStillTheSmallest) {
+  // 4,000 points, all sampled: on 2 and 3 workers the ball counts and distances are split
+  // among threads; the radius must be the same float, and still pass the brute-force
+  // definition (mean count >= k at r, < k one float below).
+  const std::uint32_t seed = 57;
+  Points p = uniform_cube(4000, seed);
+  const int k = 30;
+  const float r1 = simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), k,
+                                              simfilter::kRadiusSample, simfilter::kRadiusSeed, 1);
+  for (int threads : {2, 3, 0})
+    EXPECT_EQ(r1,
+              simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), k,
+                                         simfilter::kRadiusSample, simfilter::kRadiusSeed, threads))
+        << "threads " << threads << " seed " << seed;
+  auto total = [&](float rr) {
+    std::size_t t = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = 0; j < p.size(); ++j)
+        t += sf_dist2(p.x[i], p.y[i], p.z[i], p.x[j], p.y[j], p.z[j]) <= rr * rr ? 1 : 0;
+    return t;
+  };
+  const std::size_t target = static_cast<std::size_t>(k) * p.size();
+  EXPECT_GE(total(r1), target) << "seed " << seed;
+  EXPECT_LT(total(std::nextafter(r1, 0.f)), target) << "seed " << seed;
+}
+
 TEST(OctreeEstimate, SpacingIsTheMeanNearestNeighbourDistance) {
   const std::uint32_t seed = 66;
   Points p = uniform_cube(1500, seed);

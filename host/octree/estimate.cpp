@@ -6,10 +6,14 @@
 #include <simfilter/octree.hpp>
 
 #include "common/sf_morton.h"
+#include "octree_internal.hpp"
 
 namespace simfilter {
 
 namespace {
+
+// Ball queries per worker thread at least (about 0.5 us each): fewer are not worth a thread.
+constexpr std::size_t kSamplesPerWorker = 1024;
 
 bool finite3(const float* x, const float* y, const float* z, std::size_t i) {
   return std::isfinite(x[i]) && std::isfinite(y[i]) && std::isfinite(z[i]);
@@ -65,20 +69,53 @@ void box_size(const float* x, const float* y, const float* z, std::size_t n, dou
   *diagonal = std::sqrt(*diagonal);
 }
 
-// Calls fn(d2) for the squared distance from each sample point to every point of its ball of
-// radius r (any r: the ball query visits the cells its box touches).
-template <class Fn>
-void for_each_in_balls(const Octree& oct, const float* x, const float* y, const float* z,
-                       const std::vector<std::uint32_t>& sample, float r, const Fn& fn) {
+// The squared distance from each sample point to every point of its ball of radius r (any r:
+// the ball query visits the cells its box touches), on up to `threads` workers. In no fixed
+// order: the caller only selects from them, which order cannot change.
+std::vector<float> ball_distances(const Octree& oct, const float* x, const float* y, const float* z,
+                                  const std::vector<std::uint32_t>& sample, float r, int threads) {
   const auto& sx = oct.sorted_x();
   const auto& sy = oct.sorted_y();
   const auto& sz = oct.sorted_z();
-  std::vector<std::uint32_t> ball;
-  for (const std::uint32_t i : sample) {
-    ball.clear();
-    oct.ball(x[i], y[i], z[i], r, ball);
-    for (const std::uint32_t s : ball) fn(sf_dist2(x[i], y[i], z[i], sx[s], sy[s], sz[s]));
-  }
+  const int workers = octree_detail::worker_count(threads, sample.size(), kSamplesPerWorker);
+  std::vector<std::vector<float>> parts(static_cast<std::size_t>(workers));
+  octree_detail::parallel_chunks(workers, sample.size(), [&](int t, std::size_t b, std::size_t e) {
+    std::vector<std::uint32_t> ball;
+    auto& out = parts[static_cast<std::size_t>(t)];
+    for (std::size_t j = b; j < e; ++j) {
+      const std::uint32_t i = sample[j];
+      ball.clear();
+      oct.ball(x[i], y[i], z[i], r, ball);
+      for (const std::uint32_t s : ball)
+        out.push_back(sf_dist2(x[i], y[i], z[i], sx[s], sy[s], sz[s]));
+    }
+  });
+  std::vector<float> all = std::move(parts[0]);
+  for (std::size_t t = 1; t < parts.size(); ++t)
+    all.insert(all.end(), parts[t].begin(), parts[t].end());
+  return all;
+}
+
+// How many points the balls of radius r about the sample points hold together: an integer
+// sum, the same on any number of workers.
+std::uint64_t ball_total(const Octree& oct, const float* x, const float* y, const float* z,
+                         const std::vector<std::uint32_t>& sample, float r, int threads) {
+  const int workers = octree_detail::worker_count(threads, sample.size(), kSamplesPerWorker);
+  std::vector<std::uint64_t> parts(static_cast<std::size_t>(workers), 0);
+  octree_detail::parallel_chunks(workers, sample.size(), [&](int t, std::size_t b, std::size_t e) {
+    std::vector<std::uint32_t> ball;
+    std::uint64_t sum = 0;
+    for (std::size_t j = b; j < e; ++j) {
+      const std::uint32_t i = sample[j];
+      ball.clear();
+      oct.ball(x[i], y[i], z[i], r, ball);
+      sum += ball.size();
+    }
+    parts[static_cast<std::size_t>(t)] = sum;
+  });
+  std::uint64_t total = 0;
+  for (const std::uint64_t v : parts) total += v;
+  return total;
 }
 
 float float_from_bits(std::uint32_t b) {
@@ -95,7 +132,7 @@ std::uint32_t bits_of(float f) {
 }  // namespace
 
 float estimate_radius(const float* x, const float* y, const float* z, std::size_t n, int k,
-                      std::size_t sample, std::uint64_t seed) {
+                      std::size_t sample, std::uint64_t seed, int threads) {
   std::vector<std::uint32_t> pick = draw_sample(x, y, z, n, std::max<std::size_t>(1, sample), seed);
   std::size_t valid = 0;
   for (std::size_t i = 0; i < n; ++i) valid += finite3(x, y, z, i) ? 1 : 0;
@@ -119,7 +156,6 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
   if (!(r > 0.f)) r = static_cast<float>(std::max(extent, 1.0));
   Octree oct;
   float built = -1.f, below = 0.f;
-  std::vector<std::uint32_t> ball;
   bool have_below = false;
   std::uint64_t halved_from = 0;  // total before the last halving, 0 if the last step was not one
   std::uint64_t total = 0;
@@ -128,12 +164,7 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
       oct.build(x, y, z, n, r);
       built = r;
     }
-    total = 0;
-    for (const std::uint32_t i : pick) {
-      ball.clear();
-      oct.ball(x[i], y[i], z[i], r, ball);
-      total += ball.size();
-    }
+    total = ball_total(oct, x, y, z, pick, r, threads);
     if (total < target) {
       have_below = true;
       below = r;
@@ -155,17 +186,15 @@ float estimate_radius(const float* x, const float* y, const float* z, std::size_
         std::max<std::size_t>(1, static_cast<std::size_t>(pick.size() * (budget / 2) / total)));
   const std::uint64_t target_exact = static_cast<std::uint64_t>(k) * pick.size();
 
-  // Exact counts for every radius up to r from the sorted squared distances, then bisection on
-  // the radius: the smallest float r whose mean sample ball count reaches k.
-  std::vector<float> d2s;
-  d2s.reserve(static_cast<std::size_t>(2 * target_exact));
-  for_each_in_balls(oct, x, y, z, pick, r, [&](float d2) { d2s.push_back(d2); });
-  std::sort(d2s.begin(), d2s.end());
-  auto reaches_k = [&](float rr) {
-    const float q = rr * rr;
-    return static_cast<std::uint64_t>(std::upper_bound(d2s.begin(), d2s.end(), q) - d2s.begin()) >=
-           target_exact;
-  };
+  // The smallest float radius whose sample balls hold target_exact points together: the
+  // target_exact-th smallest squared distance within r decides it, so one selection (not a
+  // sort) finds it, then bisection on the radius for the first float whose square reaches it.
+  std::vector<float> d2s = ball_distances(oct, x, y, z, pick, r, threads);
+  if (d2s.size() < target_exact) return r;  // a thinned cluster sample short of k: r stands
+  const auto nth = d2s.begin() + static_cast<std::ptrdiff_t>(target_exact - 1);
+  std::nth_element(d2s.begin(), nth, d2s.end());
+  const float need = *nth;
+  auto reaches_k = [&](float rr) { return rr * rr >= need; };
   // Non-negative floats are ordered like their bit patterns, so bisect on the bits.
   std::uint32_t lo = 0, hi = bits_of(r);
   if (reaches_k(0.f)) return 0.f;

@@ -107,9 +107,10 @@ ValidPoints gather_valid(const PointCloud& cloud) {
   return v;
 }
 
-float choose_radius(const ValidPoints& v, double radius, int neighbors) {
+float choose_radius(const ValidPoints& v, double radius, int neighbors, int threads) {
   if (radius > 0.0) return static_cast<float>(radius);
-  const float r = estimate_radius(v.x.data(), v.y.data(), v.z.data(), v.x.size(), neighbors);
+  const float r = estimate_radius(v.x.data(), v.y.data(), v.z.data(), v.x.size(), neighbors,
+                                  kRadiusSample, kRadiusSeed, threads);
   if (!(r > 0.f) || !std::isfinite(r))
     throw ComputeError("cannot estimate the radius: the points are (nearly) all identical");
   return r;
@@ -783,7 +784,7 @@ struct Setup {
 
 void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& device,
            const std::shared_ptr<ComputeContext>& context, double radius, int neighbors,
-           const ProgressFn& progress) {
+           int threads, const ProgressFn& progress) {
   s.backend = choose_backend(which, device, context, s.report);
   s.report.backend = s.backend->name();
   s.report.device = s.backend->device();
@@ -793,7 +794,8 @@ void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& 
   run.timed("radius", nullptr, [&] {
     s.valid = gather_valid(cloud);
     s.report.invalid = cloud.size() - s.valid.index.size();
-    if (s.valid.index.size() >= SF_MIN_BALL) s.radius = choose_radius(s.valid, radius, neighbors);
+    if (s.valid.index.size() >= SF_MIN_BALL)
+      s.radius = choose_radius(s.valid, radius, neighbors, threads);
     if (!s.valid.x.empty()) {
       double d2 = 0.0;
       for (const auto* c : {&s.valid.x, &s.valid.y, &s.valid.z}) {
@@ -867,7 +869,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   validate(params);
   Setup s;
   setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
-        params.progress);
+        params.threads, params.progress);
   if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   std::vector<float> inx, iny, inz;
@@ -953,7 +955,7 @@ DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
   validate(params);
   Setup s;
   setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
-        params.progress);
+        params.threads, params.progress);
   if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   const StageParams sp = run_stage_params(params, s);
@@ -981,7 +983,7 @@ DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
     throw UsageError("iterations must be in [1, 1000]");
   Setup s;
   setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
-        params.progress);
+        params.threads, params.progress);
   if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   StageParams sp;
@@ -1042,7 +1044,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
     throw UsageError("point " + std::to_string(index) + " has a non-finite coordinate");
   Setup s;
   setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
-        params.progress);
+        params.threads, params.progress);
   std::vector<float> out(cloud.size(), 0.f);
   if (s.valid.index.size() < SF_MIN_BALL)
     throw UsageError("the cloud has fewer than 4 valid points: no descriptors");

@@ -105,10 +105,16 @@ class Octree {
   std::vector<OctreeSortRecord> sort_a_, sort_b_;  // build scratch, kept for cheap rebuilds
 };
 
+/// estimate_radius's default sample size and seed.
+inline constexpr std::size_t kRadiusSample = 10000;
+inline constexpr std::uint64_t kRadiusSeed = 0x5eed5eedULL;
+
 /// The radius at which a ball holds k points on average (self included), from a fixed-seed
-/// sample of up to `sample` finite points counted against the whole cloud. Deterministic.
+/// sample of up to `sample` finite points counted against the whole cloud. Deterministic,
+/// whatever `threads` (0 = all hardware threads).
 float estimate_radius(const float* x, const float* y, const float* z, std::size_t n, int k = 30,
-                      std::size_t sample = 10000, std::uint64_t seed = 0x5eed5eedULL);
+                      std::size_t sample = kRadiusSample, std::uint64_t seed = kRadiusSeed,
+                      int threads = 0);
 
 /// The noise of the points the tree indexes (standard deviation, their length units): the
 /// median dof-corrected residual of a quadric height fit over each point's 16 nearest (over a
