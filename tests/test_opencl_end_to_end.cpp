@@ -191,7 +191,9 @@ TEST_P(EndToEnd, SmoothAndBilateralAgree) {
   compare_outputs(bref, bocl, br.radius, c_.cloud.name + " bilateral");
 }
 
-// A kept context compiles each program once: a second run builds nothing, and gives the same bits.
+// A kept context compiles its program once: a second run builds nothing, and gives the same bits.
+// Every kernel file is in one program (one build per run, not one per file: the driver's cost
+// per build dominated small clouds), so a run with the same parameters builds exactly one.
 TEST(EndToEndContext, ReusedContextCompilesOnce) {
   OCL_REQUIRE_DEVICE();
   auto ctx = simfilter::make_compute_context(shared_context()->device().selector());
@@ -202,13 +204,20 @@ TEST(EndToEndContext, ReusedContextCompilesOnce) {
   simfilter::PointCloud a = to_cloud(c), b = a;
   const auto ra = simfilter::denoise(a, p);
   const int builds = ctx->cl->builds();
-  EXPECT_GE(builds, 5);  // mcm, normals, frames, descriptors, similarity
+  EXPECT_EQ(builds, 1);  // mcm, normals, frames, descriptors, similarity, bilateral: one program
   const auto rb = simfilter::denoise(b, p);
   EXPECT_EQ(ctx->cl->builds(), builds);
   EXPECT_EQ(ra.device, rb.device);
   EXPECT_EQ(a.x, b.x);
   EXPECT_EQ(a.y, b.y);
   EXPECT_EQ(a.z, b.z);
+  // Other stage constants (a grid of 5) are another program; the first stays cached.
+  p.grid = 5;
+  simfilter::denoise(b, p);
+  EXPECT_EQ(ctx->cl->builds(), builds + 1);
+  p.grid = 4;
+  simfilter::denoise(b, p);
+  EXPECT_EQ(ctx->cl->builds(), builds + 1);
   // Backend::Reference ignores the context.
   p.backend = simfilter::Backend::Reference;
   EXPECT_EQ(simfilter::denoise(b, p).backend, "reference");

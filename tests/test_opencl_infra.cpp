@@ -139,6 +139,46 @@ TEST(OpenCLInfra, ProgramsAreCachedAndKernelsRun) {
   for (cl_uint i = 0; i < n; ++i) ASSERT_EQ(out[i], static_cast<cl_int>(i) + 5) << i;
 }
 
+TEST(OpenCLInfra, SeveralFilesBuildAsOneProgram) {
+  REQUIRE_OPENCL();
+  const std::string dir = simfilter_test::temp_dir();
+  write_file(dir + "/a.cl",
+             "__kernel void ka(__global int* o, uint n) {"
+             " size_t i = get_global_id(0); if (i < n) o[i] = (int)i + ADD; }\n");
+  write_file(dir + "/b.cl",
+             "__kernel void kb(__global int* o, uint n) {"
+             " size_t i = get_global_id(0); if (i < n) o[i] = (int)i * ADD; }\n");
+  write_file(dir + "/bad.cl", "__kernel void kc(__global int* o) { o[0] = undeclared_name; }\n");
+  KernelDirScope scope(dir);
+  Context ctx(select_device());
+  const std::vector<std::string> files = {"a.cl", "b.cl"};
+  cl_program prog = ctx.program(files, "-DADD=3");
+  EXPECT_EQ(ctx.program(files, "-DADD=3"), prog);
+  EXPECT_EQ(ctx.builds(), 1);
+  const cl_uint n = 100;
+  auto buf = ctx.buffer<cl_int>(n);
+  std::vector<cl_int> out(n);
+  Kernel ka = ctx.kernel(files, "-DADD=3", "ka");
+  ka.args(buf, n);
+  ctx.run(ka, n, 64);
+  read(ctx.queue(), buf, out);
+  for (cl_uint i = 0; i < n; ++i) ASSERT_EQ(out[i], static_cast<cl_int>(i) + 3) << i;
+  Kernel kb = ctx.kernel(files, "-DADD=3", "kb");
+  kb.args(buf, n);
+  ctx.run(kb, n, 64);
+  read(ctx.queue(), buf, out);
+  for (cl_uint i = 0; i < n; ++i) ASSERT_EQ(out[i], static_cast<cl_int>(i) * 3) << i;
+  EXPECT_EQ(ctx.builds(), 1);
+  // A failure names every file of the program.
+  try {
+    ctx.program(std::vector<std::string>{"a.cl", "bad.cl"}, "-DADD=3");
+    FAIL() << "build of a broken kernel succeeded";
+  } catch (const BuildError& e) {
+    EXPECT_NE(std::string(e.what()).find("a.cl + bad.cl"), std::string::npos) << e.what();
+    EXPECT_NE(e.log().find("undeclared_name"), std::string::npos) << e.log();
+  }
+}
+
 TEST(OpenCLInfra, BuildFailureCarriesTheLog) {
   REQUIRE_OPENCL();
   const std::string dir = simfilter_test::temp_dir();

@@ -119,20 +119,30 @@ std::shared_ptr<Context> Context::create(const std::string& selector) {
 }
 
 cl_program Context::program(const std::string& file, const std::string& options) {
+  return program(std::vector<std::string>{file}, options);
+}
+
+cl_program Context::program(const std::vector<std::string>& files, const std::string& options) {
   const std::string dir = kernel_dir_from_env();
+  std::string file;  // the files' names, for the cache key and the build error
+  for (const std::string& f : files) file += (file.empty() ? "" : " + ") + f;
   const std::string key = file + '\n' + options + '\n' + dir;
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = cache_.find(key);
   if (it != cache_.end()) return it->second.get();
-  const std::string src = assemble_kernel_source(file, dir);
+  std::string src;
+  for (const std::string& f : files)
+    src += (src.empty() ? "" : "\n") + assemble_kernel_source(f, dir);
   const char* text = src.c_str();
   const std::size_t len = src.size();
   cl_int err = CL_SUCCESS;
   Handle<cl_program> prog(clCreateProgramWithSource(ctx_.get(), 1, &text, &len, &err));
   check(err, "clCreateProgramWithSource");
   // No -cl-fast-relaxed-math and no contraction (the kernels say FP_CONTRACT OFF), so the
-  // device rounds like the host.
-  const std::string opts = "-cl-std=CL1.2 " + options;
+  // device rounds like the host. -w: PoCL prints its compiler's warning count on stderr (about
+  // the vector ABI of its own builtins, not about our code) on every first build; they stay on
+  // for kernel development (SIMFILTER_KERNEL_DIR).
+  const std::string opts = std::string("-cl-std=CL1.2 ") + (dir.empty() ? "-w " : "") + options;
   err = clBuildProgram(prog.get(), 1, &device_.id, opts.c_str(), nullptr, nullptr);
   if (err != CL_SUCCESS) {
     std::string log;

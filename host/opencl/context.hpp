@@ -52,8 +52,15 @@ class Context {
   /// The program of kernels/<file> built with options (e.g. "-DWG_SIZE=64"), from the cache
   /// when built before. Throws BuildError with the build log on failure.
   cl_program program(const std::string& file, const std::string& options = "");
+  /// One program of several kernel files (each assembled as program() does, then joined), for
+  /// kernels that share their options: a driver's cost per program build is paid once.
+  cl_program program(const std::vector<std::string>& files, const std::string& options);
   Kernel kernel(const std::string& file, const std::string& options, const char* name) {
     return Kernel(program(file, options), name);
+  }
+  Kernel kernel(const std::vector<std::string>& files, const std::string& options,
+                const char* name) {
+    return Kernel(program(files, options), name);
   }
   /// Programs compiled so far (not counting cache hits).
   int builds() const;

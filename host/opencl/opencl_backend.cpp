@@ -134,7 +134,7 @@ class OpenCLBackend final : public StageBackend {
         const TreeBuffers tb = tree_for(t, bt);
         auto x = window(tree, X, bt), y = window(tree, Y, bt), z = window(tree, Z, bt);
         auto w = ctx_->buffer<float>(bt.count, CL_MEM_WRITE_ONLY);
-        Kernel k = kernel("mcm.cl", "", "ball_weights");
+        Kernel k = kernel(p, "ball_weights");
         Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << w;
         launch(k, bt.count);
         fetch(w, weights.data() + bt.first, bt.count);
@@ -157,17 +157,17 @@ class OpenCLBackend final : public StageBackend {
         // The default step: tiles of up to 16 points of one cell, one per work-item, their
         // ball sums on vector lanes over the shared candidates (same bits as mcm_moments).
         const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
-        Kernel k = kernel("mcm.cl", "", "mcm_moments_tiles");
+        Kernel k = kernel(p, "mcm_moments_tiles");
         Args(k) << bt.count << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base)
                 << bt.base << x << y << z << tb << p.radius << mom << iso << fl;
         launch(k, tiles.count);
       } else {
-        Kernel k = kernel("mcm.cl", "", "mcm_moments");
+        Kernel k = kernel(p, "mcm_moments");
         Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << weighted << w
                 << inv_shell << mom << iso << fl;
         launch(k, bt.count);
       }
-      Kernel kp = kernel("mcm.cl", "", "mcm_project");
+      Kernel kp = kernel(p, "mcm_project");
       Args(kp) << bt.count << static_cast<cl_uint>(bt.first - bt.base) << x << y << z << mom << iso
                << sx << sy << sz;
       launch(kp, (bt.count + 15) / 16);  // 16 points per work-item
@@ -205,12 +205,12 @@ class OpenCLBackend final : public StageBackend {
       auto ok = ctx_->buffer<cl_uchar>(stride, CL_MEM_READ_WRITE);
       // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
       const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
-      Kernel k = kernel("normals.cl", "", "normals_moments_tiles");
+      Kernel k = kernel(p, "normals_moments_tiles");
       Args(k) << bt.count << stride << tiles.count << tiles.buf
               << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y << z << tb
               << p.radius << mom << ok << fl;
       launch(k, tiles.count);
-      Kernel kf = kernel("normals.cl", "", "normals_finish");
+      Kernel kf = kernel(p, "normals_finish");
       Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << x << y << z
                << mode << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny
                << inz << mom << ok << nx << ny << nz;
@@ -241,12 +241,12 @@ class OpenCLBackend final : public StageBackend {
       const cl_uint stride = (bt.count + 15u) / 16u * 16u;
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
       const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
-      Kernel k = kernel("frames.cl", "", "frames_moments_tiles");
+      Kernel k = kernel(p, "frames_moments_tiles");
       Args(k) << bt.count << stride << tiles.count << tiles.buf
               << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y << z << tb
               << p.radius << nx << ny << nz << fin << mom;
       launch(k, tiles.count);
-      Kernel kf = kernel("frames.cl", "", "frames_finish");
+      Kernel kf = kernel(p, "frames_finish");
       Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << p.frame_gap
                << nx << ny << nz << fin << mom << tx << ty << tz << fout;
       launch(kf, stride / 16u);
@@ -269,11 +269,7 @@ class OpenCLBackend final : public StageBackend {
     const float width = p.rbf_width * spacing;
     const float inv2s2 = 1.0f / (2.0f * width * width);
     const cl_int value = p.descriptor_value == DescriptorValue::HeightOfV ? 0 : 1;
-    const bool rbf = p.interpolation == Interpolation::RbfSolve;
     const cl_int samples = std::min(p.rbf_samples, kMaxRbfSamples);
-    const std::string opts = "-DGRID=" + std::to_string(p.grid) +
-                             " -DRBF_SOLVE=" + (rbf ? "1" : "0") +
-                             " -DMAX_RBF_SAMPLES=" + std::to_string(kMaxRbfSamples);
     const std::size_t gg = static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid);
     b.desc.resize(n * gg);
     for (const Batch& bt : plan(tree, hw, sizeof(float), gg * sizeof(float))) {
@@ -291,7 +287,7 @@ class OpenCLBackend final : public StageBackend {
       auto fl = window(tree, b.flags, bt);
       auto desc = out_to(b.desc, bt, gg);
       auto tx = out<float>(bt), ty = out<float>(bt), tz = out<float>(bt);
-      Kernel k = kernel("descriptors.cl", opts, "descriptors");
+      Kernel k = kernel(p, "descriptors");
       Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << r << spacing << inv2s2
               << value << samples << p.rbf_ridge << vx << vy << vz << px << py << pz << nx << ny
               << nz << tix << tiy << tiz << fl << desc << tx << ty << tz;
@@ -310,14 +306,6 @@ class OpenCLBackend final : public StageBackend {
     const std::size_t gg = static_cast<std::size_t>(p.grid) * static_cast<std::size_t>(p.grid);
     if (b.desc.size() < n * gg) throw ComputeError("similarity: descriptors missing");
     const float inv_s2 = 1.0f / (p.sigma * p.sigma);
-    std::string opts =
-        "-DGRID=" + std::to_string(p.grid) + " -DSF_SIM_TILE=" + std::to_string(kSimilarityTile);
-    if (p.self_weight > 0.f) {
-      // Exact: a hexadecimal float literal (the kernel multiplies it as a float, as the host).
-      char lit[48];
-      std::snprintf(lit, sizeof lit, "%af", static_cast<double>(p.self_weight));
-      opts += std::string(" -DSF_SELF_WEIGHT=") + lit;
-    }
     const cl_int search = p.search;
     for (const Batch& bt : plan(tree, search, gg * sizeof(float), sizeof(float))) {
       const TreeBuffers tb = tree_for(t, bt);
@@ -332,7 +320,7 @@ class OpenCLBackend final : public StageBackend {
       // Heights in each point's own frame, once per window point.
       auto hx = ctx_->buffer<float>(bt.span), hy = ctx_->buffer<float>(bt.span),
            hz = ctx_->buffer<float>(bt.span);
-      Kernel kh = kernel("similarity.cl", opts, "local_heights");
+      Kernel kh = kernel(p, "local_heights");
       Args(kh) << bt.span << vx << vy << vz << nx << ny << nz << tx << ty << tz << hx << hy << hz;
       launch(kh, bt.span);
       auto ox = out_to(b.ox, bt), oy = out_to(b.oy, bt), oz = out_to(b.oz, bt),
@@ -340,7 +328,7 @@ class OpenCLBackend final : public StageBackend {
       auto nc = out_to(b.ncand, bt);
       // One work-item per tile of up to kSimilarityTile points (shared candidates).
       const Tiles tiles = upload_tiles(similarity_tiles(tree, bt, kSimilarityTile));
-      Kernel k = kernel("similarity.cl", opts, "similarity");
+      Kernel k = kernel(p, "similarity");
       Args(k) << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base) << bt.base
               << sx << sy << sz << tb << search << inv_s2 << desc << hx << hy << hz << fl << px
               << py << pz << nx << ny << nz << tx << ty << tz << ox << oy << oz << ws << nc;
@@ -368,7 +356,7 @@ class OpenCLBackend final : public StageBackend {
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
       const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
-      Kernel k = kernel("bilateral.cl", "", "bilateral_step_tiles");
+      Kernel k = kernel(p, "bilateral_step_tiles");
       Args(k) << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base) << bt.base
               << x << y << z << tb << p.radius << inv2d << inv2n << ox << oy << oz << fl;
       launch(k, tiles.count);
@@ -380,13 +368,27 @@ class OpenCLBackend final : public StageBackend {
   }
 
  private:
-  // Build options shared by every program: the work-group size and correctly rounded / and
-  // sqrt, so that the device rounds as the host does (no -cl-fast-relaxed-math).
-  Kernel kernel(const char* file, const std::string& extra, const char* name) {
-    const std::string opts =
+  // Every kernel file in one program: a driver pays a fixed cost per program build (PoCL about
+  // 0.07 s with its cache warm, most of a small cloud's run over six files), so a run pays it
+  // once. Its options are every stage's: the work-group size; correctly rounded / and sqrt, so
+  // that the device rounds as the host does (no -cl-fast-relaxed-math); the descriptor and
+  // similarity stages' constants, which are the run's parameters.
+  Kernel kernel(const StageParams& p, const char* name) {
+    static const std::vector<std::string> files = {
+        "mcm.cl", "normals.cl", "frames.cl", "descriptors.cl", "similarity.cl", "bilateral.cl"};
+    std::string opts =
         "-cl-fp32-correctly-rounded-divide-sqrt -DWG_SIZE=" + std::to_string(local_) +
-        (extra.empty() ? "" : " " + extra);
-    return ctx_->kernel(file, opts, name);
+        " -DGRID=" + std::to_string(p.grid) +
+        " -DRBF_SOLVE=" + (p.interpolation == Interpolation::RbfSolve ? "1" : "0") +
+        " -DMAX_RBF_SAMPLES=" + std::to_string(kMaxRbfSamples) +
+        " -DSF_SIM_TILE=" + std::to_string(kSimilarityTile);
+    if (p.self_weight > 0.f) {
+      // Exact: a hexadecimal float literal (the kernel multiplies it as a float, as the host).
+      char lit[48];
+      std::snprintf(lit, sizeof lit, "%af", static_cast<double>(p.self_weight));
+      opts += std::string(" -DSF_SELF_WEIGHT=") + lit;
+    }
+    return ctx_->kernel(files, opts, name);
   }
 
   void launch(const Kernel& k, std::size_t count) {
