@@ -454,6 +454,22 @@ TEST(OctreeBuild, RebuildReusesTheObjectAndMatchesAFreshBuild) {
   expect_consistent(reused, big);
 }
 
+// The definition of estimate_radius, by brute force over every pair, for a cloud small enough
+// that every point is sampled: the balls of radius r hold k points on average (k x n together),
+// those one float smaller fewer.
+void expect_smallest_reaching_k(const Points& p, int k, float r, const std::string& what) {
+  auto total = [&](float rr) {
+    std::size_t t = 0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      for (std::size_t j = 0; j < p.size(); ++j)
+        t += sf_dist2(p.x[i], p.y[i], p.z[i], p.x[j], p.y[j], p.z[j]) <= rr * rr ? 1 : 0;
+    return t;
+  };
+  const std::size_t target = static_cast<std::size_t>(k) * p.size();
+  EXPECT_GE(total(r), target) << what;
+  EXPECT_LT(total(std::nextafter(r, 0.f)), target) << what;
+}
+
 TEST(OctreeEstimate, RadiusIsTheSmallestReachingKOnTheSample) {
   // With fewer points than the sample size every point is sampled, so the definition can be
   // checked by brute force: mean count >= k at r, < k one float below.
@@ -461,16 +477,7 @@ TEST(OctreeEstimate, RadiusIsTheSmallestReachingKOnTheSample) {
   Points p = uniform_cube(1800, seed);
   for (int k : {2, 10, 30}) {
     const float r = simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), k);
-    auto total = [&](float rr) {
-      std::size_t t = 0;
-      for (std::size_t i = 0; i < p.size(); ++i)
-        for (std::size_t j = 0; j < p.size(); ++j)
-          t += sf_dist2(p.x[i], p.y[i], p.z[i], p.x[j], p.y[j], p.z[j]) <= rr * rr ? 1 : 0;
-      return t;
-    };
-    const std::size_t target = static_cast<std::size_t>(k) * p.size();
-    EXPECT_GE(total(r), target) << "k " << k << " seed " << seed;
-    EXPECT_LT(total(std::nextafter(r, 0.f)), target) << "k " << k << " seed " << seed;
+    expect_smallest_reaching_k(p, k, r, "k " + std::to_string(k) + " seed " + std::to_string(seed));
   }
   EXPECT_EQ(simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), 1), 0.f);
 }
@@ -489,16 +496,7 @@ TEST(OctreeEstimate, RadiusIsTheSameOnAnyThreadCountAndStillTheSmallest) {
               simfilter::estimate_radius(p.x.data(), p.y.data(), p.z.data(), p.size(), k,
                                          simfilter::kRadiusSample, simfilter::kRadiusSeed, threads))
         << "threads " << threads << " seed " << seed;
-  auto total = [&](float rr) {
-    std::size_t t = 0;
-    for (std::size_t i = 0; i < p.size(); ++i)
-      for (std::size_t j = 0; j < p.size(); ++j)
-        t += sf_dist2(p.x[i], p.y[i], p.z[i], p.x[j], p.y[j], p.z[j]) <= rr * rr ? 1 : 0;
-    return t;
-  };
-  const std::size_t target = static_cast<std::size_t>(k) * p.size();
-  EXPECT_GE(total(r1), target) << "seed " << seed;
-  EXPECT_LT(total(std::nextafter(r1, 0.f)), target) << "seed " << seed;
+  expect_smallest_reaching_k(p, k, r1, "seed " + std::to_string(seed));
 }
 
 TEST(OctreeEstimate, SpacingIsTheMeanNearestNeighbourDistance) {
