@@ -207,6 +207,15 @@ TEST(EndToEndContext, ReusedContextCompilesOnce) {
   EXPECT_EQ(builds, 1);  // mcm, normals, frames, descriptors, similarity, bilateral: one program
   const auto rb = simfilter::denoise(b, p);
   EXPECT_EQ(ctx->cl->builds(), builds);
+  // The build and the kernels' first launches are reported as a stage of their own, and only
+  // where they happened: the second run has nothing to compile.
+  auto compile_seconds = [](const simfilter::DenoiseReport& r) {
+    for (const auto& s : r.stages)
+      if (s.name == "compile") return s.seconds;
+    return -1.0;
+  };
+  EXPECT_GT(compile_seconds(ra), 0.0);
+  EXPECT_EQ(compile_seconds(rb), -1.0);
   EXPECT_EQ(ra.device, rb.device);
   EXPECT_EQ(a.x, b.x);
   EXPECT_EQ(a.y, b.y);

@@ -2,6 +2,7 @@
 #include "cli/pipeline_options.hpp"
 
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <simfilter/error.hpp>
 #include <simfilter/io.hpp>
 #include <sstream>
@@ -245,6 +246,17 @@ void add_descriptor_options(CLI::App* sub, FilterOptions& o) {
 void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary& extra,
                   const std::string& command) {
   if (!rep.notice.empty()) ctx.info(rep.notice);
+  for (const auto& st : rep.stages)
+    if (st.name == "compile" && st.seconds > 2.0) {
+      // A first run on a device compiles the kernels; say so, or it reads as a slow filter.
+      char line[256];
+      std::snprintf(line, sizeof line,
+                    "compiling the OpenCL kernels took %.1f s (a first run on this device or "
+                    "driver, or new --grid / --interpolation / --self-weight values; the driver "
+                    "caches them for later runs)",
+                    st.seconds);
+      ctx.info(line);
+    }
   Summary s = extra;
   s.add("command", "command", command);
   s.add("backend", "backend", rep.backend);

@@ -162,6 +162,14 @@ cl_program Context::program(const std::vector<std::string>& files, const std::st
   return raw;
 }
 
+bool Context::first_launch(const Kernel& k) {
+  cl_program prog = nullptr;
+  check(clGetKernelInfo(k.get(), CL_KERNEL_PROGRAM, sizeof prog, &prog, nullptr),
+        "clGetKernelInfo");
+  std::lock_guard<std::mutex> lock(mutex_);
+  return launched_.insert({prog, k.name()}).second;
+}
+
 int Context::builds() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return builds_;

@@ -5,7 +5,9 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "opencl/cl.hpp"
@@ -64,6 +66,9 @@ class Context {
   }
   /// Programs compiled so far (not counting cache hits).
   int builds() const;
+  /// True the first time it is asked about this kernel (its program and name) on this context:
+  /// the launch a driver may finish compiling it in.
+  bool first_launch(const Kernel& k);
 
   template <class T>
   Buffer<T> buffer(std::size_t n, cl_mem_flags flags = CL_MEM_READ_WRITE,
@@ -85,6 +90,7 @@ class Context {
   Handle<cl_command_queue> queue_;
   mutable std::mutex mutex_;
   std::map<std::string, Handle<cl_program>> cache_;
+  std::set<std::pair<cl_program, std::string>> launched_;
   int builds_ = 0;
 };
 

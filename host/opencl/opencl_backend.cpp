@@ -4,6 +4,7 @@
 #include "opencl/opencl_backend.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -120,6 +121,7 @@ class OpenCLBackend final : public StageBackend {
   std::string name() const override { return "opencl"; }
   std::string device() const override { return ctx_->device().name; }
   double take_device_seconds() override { return std::exchange(device_seconds_, 0.0); }
+  double take_compile_seconds() override { return std::exchange(compile_seconds_, 0.0); }
 
   void mcm_step(const Octree& tree, const StageParams& p, Buffers& b) override {
     const std::size_t n = tree.num_points();
@@ -388,11 +390,30 @@ class OpenCLBackend final : public StageBackend {
       std::snprintf(lit, sizeof lit, "%af", static_cast<double>(p.self_weight));
       opts += std::string(" -DSF_SELF_WEIGHT=") + lit;
     }
-    return ctx_->kernel(files, opts, name);
+    // Counted as compiling when the call built a program (a cache hit costs microseconds).
+    const int builds = ctx_->builds();
+    const auto t0 = std::chrono::steady_clock::now();
+    Kernel k = ctx_->kernel(files, opts, name);
+    if (ctx_->builds() != builds)
+      compile_seconds_ +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return k;
   }
 
   void launch(const Kernel& k, std::size_t count) {
-    device_seconds_ += ctx_->run(k, count, local_);
+    if (!ctx_->first_launch(k)) {
+      device_seconds_ += ctx_->run(k, count, local_);
+      return;
+    }
+    // A driver may finish compiling a kernel at its first launch (PoCL builds its work-group
+    // function then: about a second per kernel when its cache is empty): what that launch took
+    // beyond its kernel time counts as compiling.
+    const auto t0 = std::chrono::steady_clock::now();
+    const double dev = ctx_->run(k, count, local_);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    device_seconds_ += dev;
+    compile_seconds_ += std::max(0.0, wall - dev);
   }
 
   // The tiles of a batch for the tiled kernels: each of its cells split into runs of at most
@@ -563,6 +584,7 @@ class OpenCLBackend final : public StageBackend {
   std::uint64_t max_alloc_ = 0;
   cl_mem_flags read_only_ = CL_MEM_READ_ONLY;  // read-only inputs (+ USE_HOST_PTR on a CPU)
   double device_seconds_ = 0.0;
+  double compile_seconds_ = 0.0;
 };
 
 }  // namespace

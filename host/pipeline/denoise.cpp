@@ -47,8 +47,17 @@ class Run {
   void timed(const std::string& stage, StageBackend* backend, F&& f) {
     const auto t0 = Clock::now();
     f();
-    const double sec = std::chrono::duration<double>(Clock::now() - t0).count();
     const double dev = backend ? backend->take_device_seconds() : 0.0;
+    // A program build (seconds on a driver's first run, 0.1 s from its cache) is not the
+    // stage's work: it is its own entry, so that the stages' times stay comparable.
+    const double comp = backend ? backend->take_compile_seconds() : 0.0;
+    const double sec = std::chrono::duration<double>(Clock::now() - t0).count();
+    add(stage, std::max(0.0, sec - comp), dev);
+    if (comp > 0.0) add("compile", comp, 0.0);
+  }
+
+ private:
+  void add(const std::string& stage, double sec, double dev) {
     for (auto& s : report_.stages)
       if (s.name == stage) {
         s.seconds += sec;
@@ -58,7 +67,6 @@ class Run {
     report_.stages.push_back({stage, sec, dev});
   }
 
- private:
   const ProgressFn& progress_;
   DenoiseReport& report_;
   double done_ = 0.0;

@@ -101,6 +101,9 @@ class StageBackend {
   virtual std::string device() const { return {}; }
   /// Kernel time of the last stage call (event profiling), 0 for the reference.
   virtual double take_device_seconds() { return 0.0; }
+  /// Wall time the stage calls since the last take spent building (or waiting for) device
+  /// programs, 0 for the reference; reported as a stage of its own, "compile".
+  virtual double take_compile_seconds() { return 0.0; }
 
   /// One MCM step. Reads the current positions (tree.sorted_*), writes b.s{x,y,z}: each point
   /// projected on the regression plane of its ball, p - <p - c, n> n computed as
