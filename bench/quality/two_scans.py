@@ -9,15 +9,16 @@ points each, Cyberware triangulation noise) see the same surface with independen
 scan is filtered on its own (in its own frame, where every filter here is rigid-invariant),
 moved into the other's frame with bun.conf's registration (row vectors: p R(q) + t, which
 brings bun045 to a median 0.33 mm from bun000 against 29 mm for the column form), and measured
-against the other scan, raw: the distance of each output point to the PCA plane of the 16 raw
-points of the other scan nearest to it. That plane averages the other scan's noise over 16
-points; it and the registration add the same error to every filter, so the ranking is the
-filters'. Only points where the scans overlap count: the raw point's nearest point of the other
+against the other scan, raw: the distance of each output point to the other scan's surface
+near it, the PCA plane of its 16 nearest raw points or the quadric height field of its 32
+nearest. Those average the other scan's noise; they and the registration add an error to every
+filter, and the model of the reference favours filters that fit the same model (RESULTS.md,
+"Real scanner noise", found the two rankings disagree). Only points where the scans overlap count: the raw point's nearest point of the other
 scan within 1 mm and 16 of them within 2 mm (the same indices for every filter: all of them
 keep count and order).
 
-Printed: RMS and median of that distance (micrometres) per filter and scan, and the mean of the
-two scans' RMS; our filters at the k = 30 radius (denoise at its defaults; bilateral 2 and 3
+Printed: RMS and median of that distance (micrometres) per filter, scan and reference model,
+and the mean of the two scans' RMS; our filters at the k = 30 radius (denoise at its defaults; bilateral 2 and 3
 iterations), CGAL's jet (k = 30) and bilateral (k = 30, MST normals: no scanner normals here;
 its best angle of 10-45 degrees per scan, 3 iterations)."""
 import argparse
