@@ -131,7 +131,8 @@ PointCloud read_xyz(const FileBuffer& f) {
       if (o.name == a.name) fail(f.path, "column '" + a.name + "' named twice in the header");
     a.type = ScalarType::Float64;
     a.bytes.resize(cols[k].size() * 8);
-    std::memcpy(a.bytes.data(), cols[k].data(), a.bytes.size());
+    if (!a.bytes.empty())  // an empty cloud's vectors have no storage: memcpy(null) is undefined
+      std::memcpy(a.bytes.data(), cols[k].data(), a.bytes.size());
     std::vector<double>().swap(cols[k]);
     c.attributes.push_back(std::move(a));
   }

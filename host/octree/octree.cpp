@@ -286,7 +286,8 @@ std::uint64_t Octree::key_of(float x, float y, float z) const {
 
 std::uint32_t Octree::find_cell(std::uint64_t key) const {
   const std::uint64_t c = key >> coarse_shift_;
-  if (cell_key_.empty() || c + 1 >= coarse_start_.size()) return kNone;
+  // c >= size - 1, not c + 1 >= size: a key of all ones (no cell's) must not wrap c + 1 to 0.
+  if (cell_key_.empty() || c >= coarse_start_.size() - 1) return kNone;
   const std::uint64_t* k = cell_key_.data();
   std::uint32_t lo = coarse_start_[c], hi = coarse_start_[c + 1];
   const std::uint32_t end = hi;
