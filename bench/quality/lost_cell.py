@@ -9,6 +9,9 @@ of punet-defaults, whose bilateral figures are the reference):
                                                      the median point (over the noise estimate)
   /usr/bin/python3 bench/quality/lost_cell.py pooled   the 60 cells: statistics pooled over 2,000
                                                      balls that might tell walls within the noise
+  /usr/bin/python3 bench/quality/lost_cell.py after1   the 60 cells: the thin-wall share and the
+                                                     noise estimate read again on the first
+                                                     pass's output
 
 widths: `--base bilateral --base-sigma-n c x sigma` (sigma the true noise's deviation), the rest
 default, and the default run; then the second pass alone: a one-pass run at the first pass's
@@ -127,10 +130,31 @@ def pooled(tmp):
         print(f"{case.name:20s} {med_d:8.3f} {kurt:14.3f}", flush=True)
 
 
+def info(path):
+    res = subprocess.run([CLI, "--json", "info", path], capture_output=True, text=True, check=True)
+    return json.loads(res.stdout)
+
+
+def after1(tmp):
+    """The cloud read again after the first pass: walls that the noise hid might show once the
+    noise is lower (the first pass alone: --passes 1 at the first pass's factor, 0.3)."""
+    print("cell                 thin walls: input  after pass 1   gap / noise   noise after / "
+          "before")
+    for case in cells(tmp):
+        out = os.path.join(tmp, case.name + ".p1.xyz")
+        subprocess.run([CLI, "-q", "denoise", case.paths["xyz"], "-o", out, "--threads", "2",
+                        "--passes", "1", "--sigma-scale-single", "0.3"], capture_output=True,
+                       check=True)
+        a, b = info(case.paths["xyz"]), info(out)
+        gap = b["wall_gap"] / b["noise"] if b["wall_gap"] else 0.0
+        print(f"{case.name:20s} {a['thin_walls']:17.3f} {b['thin_walls']:13.3f} {gap:13.2f} "
+              f"{b['noise'] / a['noise']:18.3f}", flush=True)
+
+
 def main():
     mode = sys.argv[1] if len(sys.argv) > 1 else "widths"
     with tempfile.TemporaryDirectory() as tmp:
-        {"widths": widths, "passes": passes, "pooled": pooled}[mode](tmp)
+        {"widths": widths, "passes": passes, "pooled": pooled, "after1": after1}[mode](tmp)
 
 
 if __name__ == "__main__":
