@@ -6,6 +6,7 @@ option(SIMFILTER_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SIMFILTER_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(SIMFILTER_BENCH_PEERS "Build peer comparisons (CGAL) in bench/" OFF)
 option(SIMFILTER_WITH_OPENCL "Build the OpenCL backend" ON)
+option(SIMFILTER_SANITIZE "Build everything with AddressSanitizer and UBSan (for checking)" OFF)
 set(SIMFILTER_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder of real clouds used by tests and benchmarks (skipped where absent)")
 
@@ -25,6 +26,10 @@ if(SIMFILTER_WITH_OPENCL)
 endif()
 
 set(SIMFILTER_WARNINGS -Wall -Wextra -Wpedantic -Wshadow)
+if(SIMFILTER_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # ---- library -------------------------------------------------------------
 # Sources are globbed per folder so that each part of the host owns its files.

@@ -268,6 +268,10 @@ TEST(OctreeDegenerate, AllPointsIdentical) {
   Octree oct;
   oct.build(p.x.data(), p.y.data(), p.z.data(), p.size(), 0.1f);
   EXPECT_EQ(oct.num_cells(), 1u);
+  // One cell at level 0: no directory shift, so a key of all ones is the largest lookup; it is
+  // no cell's (and once read before the directory).
+  EXPECT_EQ(oct.find_cell(oct.cell_keys()[0]), 0u);
+  EXPECT_EQ(oct.find_cell(~std::uint64_t{0}), Octree::kNone);
   EXPECT_EQ(oct.cell_count()[0], 500u);
   std::vector<std::uint32_t> b;
   oct.ball(0.3f, -7.f, 2.f, 0.f, b);  // r = 0 still holds the identical points (inclusive)

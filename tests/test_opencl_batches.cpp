@@ -76,6 +76,7 @@ void expect_same_bits(const Buffers& a, const Buffers& b, const std::string& sta
   EXPECT_EQ(a.ncand, b.ncand);
   auto same = [&](const std::vector<float>& u, const std::vector<float>& v, const char* name) {
     ASSERT_EQ(u.size(), v.size()) << name;
+    if (u.empty()) return;  // a stage's buffers not filled yet: nothing to compare (no null memcmp)
     EXPECT_EQ(0, std::memcmp(u.data(), v.data(), u.size() * sizeof(float))) << name;
   };
   same(a.sx, b.sx, "s");
