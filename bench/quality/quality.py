@@ -237,44 +237,43 @@ def table_best(rows, ours="denoise", refs=("bilateral", "cgal-bilat k=30")):
     return out
 
 
+def generated_block(line):
+    """The lines of the block a marker line opens, or None when the line is no marker:
+    <!-- summary:REF|EXP,EXP --> (PU-Net cells won), <!-- levels:OURS|REF|PEER,PEER --> (per
+    noise level), <!-- table:EXP[|best] --> (an experiment's rows)."""
+    for prefix in ("summary", "levels", "table"):
+        if line.startswith(f"<!-- {prefix}:"):
+            spec = line[len(f"<!-- {prefix}:"):-len(" -->")].strip()
+            break
+    else:
+        return None
+    if prefix == "summary":
+        ref, _, exps = spec.partition("|")
+        return PS.summary(ref, exps.split(","))
+    if prefix == "levels":
+        ours, ref, peers = spec.split("|")
+        return PS.levels(ours, ref, peers.split(","))
+    exp, _, kind = spec.partition("|")
+    rows = label_rows(exp)
+    return table_best(rows) if kind == "best" else table_rows(rows)
+
+
 def cmd_table(args):
-    """Rewrite every generated block of RESULTS.md: <!-- table:EXP[:best] --> ... <!-- end -->."""
+    """Rewrite every generated block of RESULTS.md: a marker line (generated_block), the block,
+    <!-- end -->."""
     path = os.path.join(H.HERE, "RESULTS.md")
     text = open(path).read().split("\n")
     out, i = [], 0
     while i < len(text):
-        line = text[i]
-        out.append(line)
-        if line.startswith("<!-- summary:"):  # <!-- summary:REF|EXP,EXP -->: PU-Net cells won
-            spec = line[len("<!-- summary:"):-len(" -->")].strip()
-            ref, _, exps = spec.partition("|")
-            j = i + 1
-            while j < len(text) and text[j] != "<!-- end -->":
-                j += 1
-            out += PS.summary(ref, exps.split(","))
-            out.append("<!-- end -->")
-            i = j + 1
+        out.append(text[i])
+        block = generated_block(text[i])
+        i += 1
+        if block is None:
             continue
-        if line.startswith("<!-- levels:"):  # <!-- levels:OURS|REF|PEER,PEER -->: per noise level
-            ours, ref, peers = line[len("<!-- levels:"):-len(" -->")].strip().split("|")
-            j = i + 1
-            while j < len(text) and text[j] != "<!-- end -->":
-                j += 1
-            out += PS.levels(ours, ref, peers.split(","))
-            out.append("<!-- end -->")
-            i = j + 1
-            continue
-        if line.startswith("<!-- table:"):
-            spec = line[len("<!-- table:"):-len(" -->")].strip()
-            exp, _, kind = spec.partition("|")
-            j = i + 1
-            while j < len(text) and text[j] != "<!-- end -->":
-                j += 1
-            rows = label_rows(exp)
-            out += table_best(rows) if kind == "best" else table_rows(rows)
-            out.append("<!-- end -->")
-            i = j + 1
-            continue
+        while i < len(text) and text[i] != "<!-- end -->":  # the old block
+            i += 1
+        out += block
+        out.append("<!-- end -->")
         i += 1
     open(path, "w").write("\n".join(out))
 
