@@ -3,10 +3,11 @@
 #include <cfloat>
 #include <cmath>
 #include <cstring>
+#include <optional>
 #include <simfilter/octree.hpp>
 
 #include "common/sf_morton.h"
-#include "octree_internal.hpp"
+#include "sample_map.hpp"
 
 namespace simfilter {
 
@@ -69,30 +70,39 @@ void box_size(const float* x, const float* y, const float* z, std::size_t n, dou
   *diagonal = std::sqrt(*diagonal);
 }
 
-// The squared distance from each sample point to every point of its ball of radius r (any r:
-// the ball query visits the cells its box touches), on up to `threads` workers. In no fixed
-// order: the caller only selects from them, which order cannot change.
+// fn(i, ball) for each sample point i and its ball of radius r (any r: the ball query visits
+// the cells its box touches), on up to `threads` workers (octree_detail::map_samples): fn's
+// results in sample order.
+template <class R, class Fn>
+std::vector<R> map_sample_balls(const Octree& oct, const float* x, const float* y, const float* z,
+                                const std::vector<std::uint32_t>& sample, float r, int threads,
+                                Fn&& fn) {
+  return octree_detail::map_samples<R, std::vector<std::uint32_t>>(
+      sample.size(), 1, threads, kSamplesPerWorker,
+      [&](std::size_t j, std::vector<std::uint32_t>& ball) -> std::optional<R> {
+        const std::uint32_t i = sample[j];
+        ball.clear();
+        oct.ball(x[i], y[i], z[i], r, ball);
+        return fn(i, ball);
+      });
+}
+
+// The squared distance from each sample point to every point of its ball of radius r.
 std::vector<float> ball_distances(const Octree& oct, const float* x, const float* y, const float* z,
                                   const std::vector<std::uint32_t>& sample, float r, int threads) {
   const auto& sx = oct.sorted_x();
   const auto& sy = oct.sorted_y();
   const auto& sz = oct.sorted_z();
-  const int workers = octree_detail::worker_count(threads, sample.size(), kSamplesPerWorker);
-  std::vector<std::vector<float>> parts(static_cast<std::size_t>(workers));
-  octree_detail::parallel_chunks(workers, sample.size(), [&](int t, std::size_t b, std::size_t e) {
-    std::vector<std::uint32_t> ball;
-    auto& out = parts[static_cast<std::size_t>(t)];
-    for (std::size_t j = b; j < e; ++j) {
-      const std::uint32_t i = sample[j];
-      ball.clear();
-      oct.ball(x[i], y[i], z[i], r, ball);
-      for (const std::uint32_t s : ball)
-        out.push_back(sf_dist2(x[i], y[i], z[i], sx[s], sy[s], sz[s]));
-    }
-  });
-  std::vector<float> all = std::move(parts[0]);
-  for (std::size_t t = 1; t < parts.size(); ++t)
-    all.insert(all.end(), parts[t].begin(), parts[t].end());
+  const auto per = map_sample_balls<std::vector<float>>(
+      oct, x, y, z, sample, r, threads,
+      [&](std::uint32_t i, const std::vector<std::uint32_t>& ball) {
+        std::vector<float> d2(ball.size());
+        for (std::size_t j = 0; j < ball.size(); ++j)
+          d2[j] = sf_dist2(x[i], y[i], z[i], sx[ball[j]], sy[ball[j]], sz[ball[j]]);
+        return d2;
+      });
+  std::vector<float> all;
+  for (const auto& d : per) all.insert(all.end(), d.begin(), d.end());
   return all;
 }
 
@@ -100,21 +110,11 @@ std::vector<float> ball_distances(const Octree& oct, const float* x, const float
 // sum, the same on any number of workers.
 std::uint64_t ball_total(const Octree& oct, const float* x, const float* y, const float* z,
                          const std::vector<std::uint32_t>& sample, float r, int threads) {
-  const int workers = octree_detail::worker_count(threads, sample.size(), kSamplesPerWorker);
-  std::vector<std::uint64_t> parts(static_cast<std::size_t>(workers), 0);
-  octree_detail::parallel_chunks(workers, sample.size(), [&](int t, std::size_t b, std::size_t e) {
-    std::vector<std::uint32_t> ball;
-    std::uint64_t sum = 0;
-    for (std::size_t j = b; j < e; ++j) {
-      const std::uint32_t i = sample[j];
-      ball.clear();
-      oct.ball(x[i], y[i], z[i], r, ball);
-      sum += ball.size();
-    }
-    parts[static_cast<std::size_t>(t)] = sum;
-  });
   std::uint64_t total = 0;
-  for (const std::uint64_t v : parts) total += v;
+  for (const std::uint64_t m : map_sample_balls<std::uint64_t>(
+           oct, x, y, z, sample, r, threads,
+           [](std::uint32_t, const std::vector<std::uint32_t>& ball) { return ball.size(); }))
+    total += m;
   return total;
 }
 
