@@ -182,9 +182,8 @@ struct DenoiseParams {
                            ///< costs the cube and cylinder 5-6% RMSE, hence off)
   NormalOrientation orientation = NormalOrientation::Auto;  ///< sign convention of normals
   std::array<double, 3> viewpoint{0.0, 0.0, 0.0};  ///< absolute coordinates, TowardsViewpoint
-  int passes = 2;  ///< whole-filter passes (>1: sigma re-estimated each pass;
-                   ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
-
+  int passes = 2;                  ///< whole-filter passes (>1: sigma re-estimated each pass;
+                                   ///< bench/quality: the second pass lowers RMSE 4-7%, edges too)
   double noisy_extra_pass = 0.18;  ///< with passes >= 2 on the bilateral base: one pass more
                                    ///< when the input's noise estimate exceeds this x the radius
                                    ///< (sparse, noisy clouds, where two passes leave noise;
@@ -194,24 +193,23 @@ struct DenoiseParams {
                                    ///< thresholds 0.12-0.22 give 0.769-0.771). Not where thin
                                    ///< walls or a collapse check chose that base: a third pass
                                    ///< pulls thin parts together. 0 = never
-
-  bool reach_isolated = true;  ///< after the passes, move each isolated point (fewer than 4 in
-                               ///< its ball at some stage, so left where it was: a noise tail
-                               ///< more than about a radius off the surface) onto the plane of
+  bool reach_isolated = true;      ///< after the passes, move each isolated point (fewer than 4 in
+                                   ///< its ball at some stage, so left where it was: a noise tail
+                                   ///< more than about a radius off the surface) onto the plane of
                                ///< its 16 nearest filtered points, when that plane lies within 2
                                ///< radii and 8 x the input's noise estimate (further: a point of
                                ///< its own, a wire or a stray return, kept). bench/quality: 0.2-0.9
                                ///< % of the 100k shapes' points at 0.5 % noise held 40-60 % of the
                                ///< squared error (defaults-reach: cube 1.962 / 3.705 -> 1.463 /
                                ///< 2.985 surface / edge, sphere 2.501 -> 0.944)
-  bool thin_walls = true;      ///< look for walls thinner than the ball (detect_thin_walls on the
-                               ///< input: more than 10 % of the balls hold two separated sheets);
-                               ///< where found, Auto takes the bilateral base (MCM pulls the two
-                               ///< sheets together) and its automatic first-pass sigma_n is at most
-                               ///< a third of the sheets' gap (the other sheet then weighs at most
-                               ///< exp(-4.5) = 1 %). bench/quality, punet-walls: PU-Net casting
-                               ///< 1 % 1.293 -> 0.683 of the bilateral, 57 of 60 cells; no other
-                               ///< PU-Net cell, PCPNet cell or 100k shape reads as thin walls)
+  bool thin_walls = true;  ///< look for walls thinner than the ball (detect_thin_walls on the
+                           ///< input: more than 10 % of the balls hold two separated sheets);
+                           ///< where found, Auto takes the bilateral base (MCM pulls the two
+                           ///< sheets together) and its automatic first-pass sigma_n is at most
+                           ///< a third of the sheets' gap (the other sheet then weighs at most
+                           ///< exp(-4.5) = 1 %). bench/quality, punet-walls: PU-Net casting
+                           ///< 1 % 1.293 -> 0.683 of the bilateral, 57 of 60 cells; no other
+                           ///< PU-Net cell, PCPNet cell or 100k shape reads as thin walls)
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
