@@ -1,5 +1,8 @@
 /* bilateral.cl: one step of the bilateral point filter on ball neighbourhoods (ALGORITHM.md
- * section 7): move along the PCA normal by the weighted mean normal offset. */
+ * section 7): move along the PCA normal by the weighted mean normal offset. sides != 0: the
+ * weighted mean leaves out the neighbours whose input normal (inx, iny, inz, read at the window
+ * slots as px) points against the point's own, <in_p, in_q> <= 0 (the point itself counts);
+ * sides == 0 reads no normal (any buffer). */
 #pragma OPENCL FP_CONTRACT OFF
 #include "common/sf_block.h"
 #include "common/sf_geom.h"
@@ -11,8 +14,10 @@
 
 __kernel void bilateral_step(uint first, uint count, uint base, __global const float* px,
                              __global const float* py, __global const float* pz, SF_TREE_ARGS,
-                             float r, float inv2d, float inv2n, __global float* ox,
-                             __global float* oy, __global float* oz, __global uchar* flags) {
+                             float r, float inv2d, float inv2n, int sides,
+                             __global const float* inx, __global const float* iny,
+                             __global const float* inz, __global float* ox, __global float* oy,
+                             __global float* oz, __global uchar* flags) {
   uint g = get_global_id(0);
   if (g >= count) return;
   const float r2 = r * r; /* as the host computes it */
@@ -29,11 +34,16 @@ __kernel void bilateral_step(uint first, uint count, uint base, __global const f
     flags[g] = (uchar)(flags[g] | SF_FLAG_BILATERAL);
     return;
   }
+  const sf_vec3 side = sides ? sf_v3(inx[i - base], iny[i - base], inz[i - base])
+                             : sf_v3(0.0f, 0.0f, 0.0f);
   float ws = 0.0f, acc = 0.0f;
   SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
       if (!(sf_dist2(p.x, p.y, p.z, q.x, q.y, q.z) <= r2)) continue;
+      if (sides && s != i &&
+          !(sf_dot(side, sf_v3(inx[s - base], iny[s - base], inz[s - base])) > 0.0f))
+        continue;
       sf_vec3 d = sf_sub(q, p);
       float dd2 = sf_dot(d, d);
       float dn = sf_dot(n, d);
@@ -57,8 +67,10 @@ __kernel void bilateral_step(uint first, uint count, uint base, __global const f
 __kernel void bilateral_step_tiles(uint ntiles, __global const uint* tiles, uint off, uint base,
                                    __global const float* px, __global const float* py,
                                    __global const float* pz, SF_TREE_ARGS, float r, float inv2d,
-                                   float inv2n, __global float* ox, __global float* oy,
-                                   __global float* oz, __global uchar* flags) {
+                                   float inv2n, int sides, __global const float* inx,
+                                   __global const float* iny, __global const float* inz,
+                                   __global float* ox, __global float* oy, __global float* oz,
+                                   __global uchar* flags) {
   uint t = get_global_id(0);
   if (t >= ntiles) return;
   const float r2 = r * r; /* as the host computes it */
@@ -73,13 +85,24 @@ __kernel void bilateral_step_tiles(uint ntiles, __global const uint* tiles, uint
   sf_eig_sym3_raw_f16(b.a00, b.a01, b.a02, b.a11, b.a12, b.a22, e);
   const float16 nx = e[3], ny = e[4], nz = e[5]; /* sf_eig_sym3(M).vec[0] */
   __global const uint* nbr = cell_nbr + (size_t)home * 27u;
+  /* sides: the lanes' input normals and window slots (lane l's own point always counts) */
+  float snx[SF_TILE], sny[SF_TILE], snz[SF_TILE];
+  for (uint l = 0; l < SF_TILE; ++l) {
+    snx[l] = sides ? inx[ls[l]] : 0.0f;
+    sny[l] = sides ? iny[ls[l]] : 0.0f;
+    snz[l] = sides ? inz[ls[l]] : 0.0f;
+  }
+  const float16 sx = vload16(0, snx), sy = vload16(0, sny), sz = vload16(0, snz);
+  const uint16 own = vload16(0, ls);
   float16 ws = (float16)0.0f, acc = (float16)0.0f;
   SF_FOR_TILE_CELLS(tl, nbr, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       const uint q = s - base;
       const float qx = px[q], qy = py[q], qz = pz[q];
-      const int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);
+      int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);
       if (!sf_any16(in)) continue;
+      if (sides) /* sf_dot(in_p, in_q) > 0, lane by lane */
+        in = in & ((sx * inx[q] + sy * iny[q] + sz * inz[q] > 0.0f) | (own == q));
       const float16 ex = qx - tl.x, ey = qy - tl.y, ez = qz - tl.z; /* d = q - p */
       const float16 dd2 = ex * ex + ey * ey + ez * ez;
       const float16 dn = nx * ex + ny * ey + nz * ez;

@@ -102,6 +102,36 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   ocl->bilateral_step(tree, sp, ob);
   expect_same_xyz(rb, ob, &Buffers::ox, &Buffers::oy, &Buffers::oz, "bilateral");
   EXPECT_EQ(rb.flags, ob.flags) << "bilateral";
+  // The same step keeping the sides apart: input normals (the oriented PCA normals) facing both
+  // ways, every third point flipped, and some zero, whose point then averages only itself.
+  Buffers rs = b, os = b;
+  for (Buffers* x : {&rs, &os}) {
+    for (auto* v : {&x->ox, &x->oy, &x->oz}) v->assign(b.n, 0.f);
+    x->inx = rn.nx, x->iny = rn.ny, x->inz = rn.nz;
+    for (std::size_t k = 0; k < b.n; k += 3)
+      x->inx[k] = -x->inx[k], x->iny[k] = -x->iny[k], x->inz[k] = -x->inz[k];
+    for (std::size_t k = 1; k < b.n; k += 97) x->inx[k] = x->iny[k] = x->inz[k] = 0.f;
+  }
+  sp.sides = true;
+  ref->bilateral_step(tree, sp, rs);
+  ocl->bilateral_step(tree, sp, os);
+  sp.sides = false;
+  expect_same_xyz(rs, os, &Buffers::ox, &Buffers::oy, &Buffers::oz, "bilateral, sides");
+  EXPECT_EQ(rs.flags, os.flags) << "bilateral, sides";
+  // Over the points with a ball (the clump's radius leaves most of the cube's isolated).
+  std::size_t balls = 0, moved = 0, zero = 0, still = 0;
+  for (std::size_t k = 0; k < b.n; ++k) {
+    if (rb.flags[k] & SF_FLAG_BILATERAL) continue;
+    ++balls;
+    moved += rs.ox[k] != rb.ox[k] || rs.oy[k] != rb.oy[k] || rs.oz[k] != rb.oz[k];
+    if (k % 97 != 1) continue;
+    ++zero;
+    still += rs.ox[k] == tree.sorted_x()[k] && rs.oy[k] == tree.sorted_y()[k] &&
+             rs.oz[k] == tree.sorted_z()[k];
+  }
+  EXPECT_GT(moved, balls / 2) << "of " << balls << " points: the sides moved them otherwise";
+  EXPECT_GT(zero, 5u);
+  EXPECT_EQ(still, zero) << "points with a zero input normal left in place";
   std::size_t no_frame = 0;
   for (auto f : rn.flags) no_frame += (f & SF_FLAG_ISOLATED) != 0;
   EXPECT_GE(no_frame, 30u) << "isolated balls in the normals stage";

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -156,4 +157,52 @@ TEST(ThinWalls, CliAndInfoReportTheWallsAndZeroTurnsTheTestOff) {
   ASSERT_EQ(simfilter_test::run_cli(base + " --thin-walls 0", &text), 0) << text;
   EXPECT_EQ(simfilter_test::json_number(text, "wall_gap"), 0.0) << text << "\nseed " << seed;
   EXPECT_EQ(simfilter_test::json_number(text, "thin_walls"), 0.0) << text << "\nseed " << seed;
+}
+
+// A wall whose sheets lie closer than the thin-wall test can tell (2.5 noise deviations), each
+// with its outward normal given, as a scanner or a mesh exports them: with the input normals
+// the bilateral base leaves the other side out of each point's mean, so the sides stay apart.
+TEST(ThinWalls, InputNormalsKeepTheSidesApartBelowTheWallTest) {
+  const unsigned seed = 6500;
+  constexpr double kClose = kGap / 2.5;  // noise deviation: the sheets 2.5 deviations apart
+  std::mt19937_64 g(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> e(0.0, kClose);
+  Slab s;
+  std::vector<float> nz;
+  for (int k = 0; k < 2; ++k)
+    for (int i = 0; i < kPerSheet; ++i) {
+      s.x.push_back(u(g) + e(g));
+      s.y.push_back(u(g) + e(g));
+      s.z.push_back(k * kGap + e(g));
+      s.sheet.push_back(k);
+      nz.push_back(k == 0 ? -1.0f : 1.0f);  // sheet 0 faces down, sheet 1 up
+    }
+  simfilter::PointCloud in = simfilter::make_cloud(s.x, s.y, s.z);
+  for (const char* name : {"nx", "ny", "nz"}) {
+    simfilter::Attribute a{name, simfilter::ScalarType::Float32, {}};
+    a.bytes.assign(nz.size() * sizeof(float), 0);
+    if (std::string(name) == "nz") std::memcpy(a.bytes.data(), nz.data(), a.bytes.size());
+    in.attributes.push_back(a);
+  }
+  simfilter::DenoiseParams p;
+  p.backend = simfilter::Backend::Reference;
+  p.radius = kRadius;
+  p.base = simfilter::SmoothBase::Bilateral;  // the base the sides apply to
+  simfilter::PointCloud on = in;
+  const simfilter::DenoiseReport rep = simfilter::denoise(on, p);
+  EXPECT_TRUE(rep.sides) << "seed " << seed;
+  EXPECT_EQ(rep.wall_gap, 0.0) << "seed " << seed;  // too close for the wall test
+  EXPECT_EQ(on.find("nz")->bytes, in.find("nz")->bytes) << "seed " << seed;  // passed through
+  p.separate_sides = false;
+  simfilter::PointCloud off = in;
+  const simfilter::DenoiseReport rep_off = simfilter::denoise(off, p);
+  EXPECT_FALSE(rep_off.sides) << "seed " << seed;
+  // Measured at this seed: each point 0.39 of the input's RMS from its own sheet with the sides
+  // apart, 0.64 without, where the mean weighs in the other side's points (the sheets' mean
+  // heights stay 0.98 of the gap apart either way: the pull is symmetric).
+  const Sheets noisy = sheets_of(in, s), kept = sheets_of(on, s), mixed = sheets_of(off, s);
+  EXPECT_LT(kept.rms, 0.5 * noisy.rms) << "seed " << seed;
+  EXPECT_LT(kept.rms, 0.75 * mixed.rms) << "seed " << seed;
+  EXPECT_GT(kept.separation, 0.9 * kGap) << "seed " << seed;
 }

@@ -48,6 +48,11 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
                   "base's automatic width stays under a third of the sheets' gap; 0 = do not "
                   "look")
       ->capture_default_str();
+  sub->add_option("--separate-sides", o->params.separate_sides,
+                  "With input normals (nx, ny, nz) orienting the normals: the bilateral base "
+                  "leaves out the neighbours whose input normal points against the point's "
+                  "own, so both sides of a part thinner than the ball stay apart; 0 = off")
+      ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "
                   "normal, tangent, descriptor, weight_sum, candidates, all");

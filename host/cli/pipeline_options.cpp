@@ -290,6 +290,7 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   if (command == "denoise") {
     s.add("thin_walls", "balls holding two sheets", rep.thin_walls, "(share)");
     s.add("wall_gap", "thin walls' gap (0 = none)", rep.wall_gap, "(length)");
+    s.add("sides", "sides kept apart by input normals", rep.sides ? "yes" : "no");
   }
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(rep.octree_level));
   if (rep.passes > 0) {

@@ -350,17 +350,24 @@ class OpenCLBackend final : public StageBackend {
     const int hw = tree.halfwidth_for(p.radius);
     const float inv2d = 1.0f / (2.0f * p.sigma_d * p.sigma_d);
     const float inv2n = 1.0f / (2.0f * p.sigma_n * p.sigma_n);
+    if (p.sides && (b.inx.size() < n || b.iny.size() < n || b.inz.size() < n))
+      throw ComputeError("bilateral: separate sides without input normals");
+    const cl_int sides = p.sides ? 1 : 0;
     for (const Batch& bt : plan(tree, hw, sizeof(float), sizeof(float))) {
       const TreeBuffers tb = tree_for(t, bt);
       auto x = window(tree, tree.sorted_x(), bt), y = window(tree, tree.sorted_y(), bt),
            z = window(tree, tree.sorted_z(), bt);
+      auto inx = p.sides ? window(tree, b.inx, bt) : ctx_->buffer<float>(1);
+      auto iny = p.sides ? window(tree, b.iny, bt) : ctx_->buffer<float>(1);
+      auto inz = p.sides ? window(tree, b.inz, bt) : ctx_->buffer<float>(1);
       auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
       // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
       const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
       Kernel k = kernel(p, "bilateral_step_tiles");
       Args(k) << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base) << bt.base
-              << x << y << z << tb << p.radius << inv2d << inv2n << ox << oy << oz << fl;
+              << x << y << z << tb << p.radius << inv2d << inv2n << sides << inx << iny << inz
+              << ox << oy << oz << fl;
       launch(k, tiles.count);
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);

@@ -389,7 +389,8 @@ bool thin_walls_found(const BaseChoice& c) {
 }
 
 // The base choice's readings, as the report gives them.
-void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p) {
+void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p,
+                   const StageParams& sp) {
   r.base = p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && c.bilateral)
                ? "bilateral"
                : "mcm";
@@ -401,7 +402,9 @@ void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p
   r.output_collapse_reading = c.output_reading;
   r.thin_walls = c.walls.fraction;
   r.wall_gap = thin_walls_found(c) ? c.walls.gap : 0.0;
+  r.sides = sp.sides && r.base == "bilateral";
 }
+
 
 // Median distance between the points of two position sets of the same size and order.
 double median_distance(const std::vector<float>& ax, const std::vector<float>& ay,
@@ -885,6 +888,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   StageParams sp = run_stage_params(params, s);
   resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
   if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
+  sp.sides = params.separate_sides && sp.orientation == NormalOrientation::InputNormals;
 
   // The positions of each pass in valid order; the valid points' own copy is not needed past
   // the orientation, and x, y, z are freed while a pass runs (its buffers hold them).
@@ -946,7 +950,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
                          input_noise(choice, cloud, s.radius, params.threads), params.threads);
     });
   s.report.sigma = sp.sigma;
-  report_choice(s.report, choice, params);
+  report_choice(s.report, choice, params, sp);
   s.report.isolated = count_flags(ever, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   finish(s, params.progress, "similarity");  // the cloud is still unchanged here
   for (std::size_t k = 0; k < s.valid.index.size(); ++k) {
@@ -1062,6 +1066,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   StageParams sp = run_stage_params(params, s);
   resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
   if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
+  sp.sides = params.separate_sides && sp.orientation == NormalOrientation::InputNormals;
   Octree tree;
   Buffers b;
   load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
@@ -1096,7 +1101,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
     out[s.valid.index[b.input_index[q]]] = SF_EXP(-((d2 * inv_gg) * inv_s2));
   }
   s.report.sigma = sp.sigma;
-  report_choice(s.report, choice, params);
+  report_choice(s.report, choice, params, sp);
   s.report.octree_level = tree.grid().level;
   s.report.isolated = count_flags(b.flags, SF_FLAG_ISOLATED | SF_FLAG_ISOLATED_MCM);
   s.report.degenerate = count_flags(b.flags, SF_FLAG_DEGENERATE);

@@ -60,6 +60,8 @@ struct StageParams {
   float self_weight = 0.f;  ///< similarity: 0 = own weight 1; > 0 = that x max of the others
   float sigma_d = 0.f;      ///< bilateral spatial width (length)
   float sigma_n = 0.f;      ///< bilateral normal-offset width (length)
+  bool sides = false;  ///< bilateral: leave out the neighbours whose input normal (b.in*) points
+                       ///< against the point's own (DenoiseParams::separate_sides)
 };
 
 /// Largest nearest-sample count of the ridge RBF solve (bounds private arrays in kernels).
@@ -154,6 +156,8 @@ class StageBackend {
   /// PCA normal n_p of the ball (as normals(), unoriented); over the ball d_d^2 = |q - p|^2,
   /// d_n = <n_p, q - p>, w = exp(-d_d^2 / (2 sigma_d^2)) * exp(-d_n^2 / (2 sigma_n^2)),
   /// o = p + (sum(w d_n) / sum(w)) n_p. Fewer than SF_MIN_BALL: o = p, SF_FLAG_BILATERAL set.
+  /// p.sides: the sums leave out the q whose input normal has <in_p, in_q> <= 0 (sf_dot; the
+  /// PCA normal still fits the whole ball, and p itself always counts).
   virtual void bilateral_step(const Octree& tree, const StageParams& p, Buffers& b) = 0;
 };
 

@@ -7,6 +7,7 @@
 #include "common/sf_geom.h"
 #include "common/sf_morton.h"
 #include "pipeline/stages.hpp"
+#include "simfilter/error.hpp"
 
 namespace simfilter::pipeline {
 
@@ -310,6 +311,8 @@ class ReferenceBackend final : public StageBackend {
     const auto& Z = tree.sorted_z();
     const float inv2d = 1.0f / (2.0f * p.sigma_d * p.sigma_d);
     const float inv2n = 1.0f / (2.0f * p.sigma_n * p.sigma_n);
+    if (p.sides && (b.inx.size() < n || b.iny.size() < n || b.inz.size() < n))
+      throw ComputeError("bilateral: separate sides without input normals");
     std::vector<std::uint32_t> ball;
     for (std::size_t k = 0; k < n; ++k) {
       const sf_vec3 pk = sf_v3(X[k], Y[k], Z[k]);
@@ -322,7 +325,9 @@ class ReferenceBackend final : public StageBackend {
       }
       const sf_vec3 nrm = fit_plane(tree, pk, ball, nullptr).eig.vec[0];
       float sw = 0.f, swd = 0.f;
+      const sf_vec3 side = p.sides ? at(b.inx, b.iny, b.inz, k) : sf_v3(0.f, 0.f, 0.f);
       for (std::uint32_t q : ball) {
+        if (p.sides && q != k && !(sf_dot(side, at(b.inx, b.iny, b.inz, q)) > 0.f)) continue;
         const sf_vec3 d = sf_sub(sf_v3(X[q], Y[q], Z[q]), pk);
         const float dd2 = sf_dot(d, d);
         const float dn = sf_dot(nrm, d);

@@ -210,6 +210,15 @@ struct DenoiseParams {
                            ///< exp(-4.5) = 1 %). bench/quality, punet-walls: PU-Net casting
                            ///< 1 % 1.293 -> 0.683 of the bilateral, 57 of 60 cells; no other
                            ///< PU-Net cell, PCPNet cell or 100k shape reads as thin walls)
+  bool separate_sides = true;  ///< when the normals are oriented by input normals (nx, ny, nz;
+                               ///< orientation Auto or InputNormals): the bilateral base leaves
+                               ///< out of a point's weighted mean every neighbour whose input
+                               ///< normal points against the point's own (dot <= 0), so the
+                               ///< two sides of a part thinner than the ball stay apart, as
+                               ///< CGAL's bilateral does with its normal weight. No effect on
+                               ///< the MCM base or without input normals. bench/quality, sides:
+                               ///< PU-Net 5k with the true normals given, geometric-mean ratio
+                               ///< to the bilateral 0.767 -> 0.720 (casting 2 % 1.185 -> 0.761)
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
@@ -282,6 +291,8 @@ struct DenoiseReport {
                                ///< looked for: DenoiseParams::thin_walls off, or MCM base only)
   double wall_gap = 0.0;       ///< their median gap when over the 10 % that counts as thin
                                ///< walls, length units; 0 = no thin walls
+  bool sides = false;          ///< the bilateral base kept the sides apart by the input normals
+                               ///< (DenoiseParams::separate_sides)
   std::vector<StageTime> stages;
   double total_seconds = 0.0;
 };
