@@ -155,7 +155,7 @@ def cmd_real(args):
                     if opts.get("radius") == "auto":
                         opts["radius"] = None
                     tag = "_".join(f"{k}{v}" for k, v in combo.items()) or "default"
-                    m, dt, cmd = H.run_simfilter(args.cli, case, mode, opts, tag)
+                    m, dt, cmd = H.run_simfilter(args.cli, case, mode, opts, tag, fmt=args.fmt)
                     record(args.exp, case, mode, " ".join(f"{k}={v}" for k, v in combo.items()),
                            m, dt, cmd)
 
@@ -354,6 +354,8 @@ def main():
                         "that many points (0 or empty: all)")
     p.add_argument("--modes", default="denoise,bilateral",
                    help="denoise, smooth, bilateral (ours); cgal-jet, cgal-bilateral (peers)")
+    p.add_argument("--fmt", default="xyz", choices=["xyz", "xyzn"],
+                   help="input of our filters: the noisy points, or with the true normals")
     peer_opts(p)
     p.add_argument("--set", nargs="*")
     p.add_argument("--grid", nargs="*")
