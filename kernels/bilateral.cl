@@ -34,8 +34,8 @@ __kernel void bilateral_step(uint first, uint count, uint base, __global const f
     flags[g] = (uchar)(flags[g] | SF_FLAG_BILATERAL);
     return;
   }
-  const sf_vec3 side = sides ? sf_v3(inx[i - base], iny[i - base], inz[i - base])
-                             : sf_v3(0.0f, 0.0f, 0.0f);
+  const sf_vec3 side =
+      sides ? sf_v3(inx[i - base], iny[i - base], inz[i - base]) : sf_v3(0.0f, 0.0f, 0.0f);
   float ws = 0.0f, acc = 0.0f;
   SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {

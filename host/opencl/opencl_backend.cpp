@@ -366,8 +366,8 @@ class OpenCLBackend final : public StageBackend {
       const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
       Kernel k = kernel(p, "bilateral_step_tiles");
       Args(k) << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base) << bt.base
-              << x << y << z << tb << p.radius << inv2d << inv2n << sides << inx << iny << inz
-              << ox << oy << oz << fl;
+              << x << y << z << tb << p.radius << inv2d << inv2n << sides << inx << iny << inz << ox
+              << oy << oz << fl;
       launch(k, tiles.count);
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);

@@ -405,7 +405,6 @@ void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p
   r.sides = sp.sides && r.base == "bilateral";
 }
 
-
 // Median distance between the points of two position sets of the same size and order.
 double median_distance(const std::vector<float>& ax, const std::vector<float>& ay,
                        const std::vector<float>& az, const std::vector<float>& bx,
