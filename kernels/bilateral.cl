@@ -1,8 +1,9 @@
 /* bilateral.cl: one step of the bilateral point filter on ball neighbourhoods (ALGORITHM.md
  * section 7): move along the PCA normal by the weighted mean normal offset. sides != 0: the
  * weighted mean leaves out the neighbours whose input normal (inx, iny, inz, read at the window
- * slots as px) points against the point's own, <in_p, in_q> <= 0 (the point itself counts);
- * sides == 0 reads no normal (any buffer). */
+ * slots as px) points against the point's own, <in_p, in_q> <= 0 (the point itself counts),
+ * unless fewer than 1 / SF_SIDE_TRUST of the others agree with it (a flipped normal: the whole
+ * ball then counts); both sums run in ball order. sides == 0 reads no normal (any buffer). */
 #pragma OPENCL FP_CONTRACT OFF
 #include "common/sf_block.h"
 #include "common/sf_geom.h"
@@ -36,23 +37,31 @@ __kernel void bilateral_step(uint first, uint count, uint base, __global const f
   }
   const sf_vec3 side =
       sides ? sf_v3(inx[i - base], iny[i - base], inz[i - base]) : sf_v3(0.0f, 0.0f, 0.0f);
-  float ws = 0.0f, acc = 0.0f;
+  float ws = 0.0f, acc = 0.0f, tws = 0.0f, tacc = 0.0f;
+  uint k = 0, agree = 0;
   SF_FOR_CELL_LIST(cl, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       sf_vec3 q = sf_v3(px[s - base], py[s - base], pz[s - base]);
       if (!(sf_dist2(p.x, p.y, p.z, q.x, q.y, q.z) <= r2)) continue;
-      if (sides && s != i &&
-          !(sf_dot(side, sf_v3(inx[s - base], iny[s - base], inz[s - base])) > 0.0f))
-        continue;
       sf_vec3 d = sf_sub(q, p);
       float dd2 = sf_dot(d, d);
       float dn = sf_dot(n, d);
       float w = SF_EXP(-(dd2 * inv2d)) * SF_EXP(-(dn * dn * inv2n));
       ws = ws + w;
       acc = acc + w * dn;
+      ++k;
+      if (!sides) continue;
+      const int same =
+          s != i && sf_dot(side, sf_v3(inx[s - base], iny[s - base], inz[s - base])) > 0.0f;
+      agree += same ? 1u : 0u;
+      if (same || s == i) {
+        tws = tws + w;
+        tacc = tacc + w * dn;
+      }
     }
   }
-  sf_vec3 o = sf_add(p, sf_scale(n, acc / ws));
+  const int trusted = sides && SF_SIDE_TRUST * agree >= k - 1u;
+  sf_vec3 o = sf_add(p, sf_scale(n, trusted ? tacc / tws : acc / ws));
   ox[g] = o.x;
   oy[g] = o.y;
   oz[g] = o.z;
@@ -94,24 +103,33 @@ __kernel void bilateral_step_tiles(uint ntiles, __global const uint* tiles, uint
   }
   const float16 sx = vload16(0, snx), sy = vload16(0, sny), sz = vload16(0, snz);
   const uint16 own = vload16(0, ls);
-  float16 ws = (float16)0.0f, acc = (float16)0.0f;
+  float16 ws = (float16)0.0f, acc = (float16)0.0f, tws = ws, tacc = ws;
+  int16 agree = (int16)0;
   SF_FOR_TILE_CELLS(tl, nbr, s0, s1) {
     for (uint s = s0; s < s1; ++s) {
       const uint q = s - base;
       const float qx = px[q], qy = py[q], qz = pz[q];
-      int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);
+      const int16 in = sf_tile_in_ball(&tl, qx, qy, qz, r2);
       if (!sf_any16(in)) continue;
-      if (sides) /* sf_dot(in_p, in_q) > 0, lane by lane */
-        in = in & ((sx * inx[q] + sy * iny[q] + sz * inz[q] > 0.0f) | (own == q));
       const float16 ex = qx - tl.x, ey = qy - tl.y, ez = qz - tl.z; /* d = q - p */
       const float16 dd2 = ex * ex + ey * ey + ez * ez;
       const float16 dn = nx * ex + ny * ey + nz * ez;
       const float16 w = sf_exp16(-(dd2 * inv2d)) * sf_exp16(-(dn * dn * inv2n));
       ws = select(ws, ws + w, in);
       acc = select(acc, acc + w * dn, in);
+      if (!sides) continue;
+      /* sf_dot(in_p, in_q) > 0 lane by lane, q not the lane's own point */
+      const int16 self = own == q;
+      const int16 same = in & (sx * inx[q] + sy * iny[q] + sz * inz[q] > 0.0f) & ~self;
+      agree -= same; /* true is -1 */
+      const int16 side = same | (in & self);
+      tws = select(tws, tws + w, side);
+      tacc = select(tacc, tacc + w * dn, side);
     }
   }
-  const float16 f = acc / ws;
+  /* b.k: the ball count, the point itself included */
+  const int16 trusted = sides ? (int16)SF_SIDE_TRUST * agree >= b.k - (int16)1 : (int16)0;
+  const float16 f = select(acc / ws, tacc / tws, trusted);
   float o[3][SF_TILE];
   int k[SF_TILE];
   vstore16(tl.x + nx * f, 0, o[0]);

@@ -103,7 +103,7 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   expect_same_xyz(rb, ob, &Buffers::ox, &Buffers::oy, &Buffers::oz, "bilateral");
   EXPECT_EQ(rb.flags, ob.flags) << "bilateral";
   // The same step keeping the sides apart: input normals (the oriented PCA normals) facing both
-  // ways, every third point flipped, and some zero, whose point then averages only itself.
+  // ways, every third point flipped, and some zero.
   Buffers rs = b, os = b;
   for (Buffers* x : {&rs, &os}) {
     for (auto* v : {&x->ox, &x->oy, &x->oz}) v->assign(b.n, 0.f);
@@ -119,19 +119,20 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   expect_same_xyz(rs, os, &Buffers::ox, &Buffers::oy, &Buffers::oz, "bilateral, sides");
   EXPECT_EQ(rs.flags, os.flags) << "bilateral, sides";
   // Over the points with a ball (the clump's radius leaves most of the cube's isolated).
-  std::size_t balls = 0, moved = 0, zero = 0, still = 0;
+  std::size_t balls = 0, moved = 0, zero = 0, whole = 0;
   for (std::size_t k = 0; k < b.n; ++k) {
     if (rb.flags[k] & SF_FLAG_BILATERAL) continue;
     ++balls;
     moved += rs.ox[k] != rb.ox[k] || rs.oy[k] != rb.oy[k] || rs.oz[k] != rb.oz[k];
     if (k % 97 != 1) continue;
     ++zero;
-    still += rs.ox[k] == tree.sorted_x()[k] && rs.oy[k] == tree.sorted_y()[k] &&
-             rs.oz[k] == tree.sorted_z()[k];
+    whole += rs.ox[k] == rb.ox[k] && rs.oy[k] == rb.oy[k] && rs.oz[k] == rb.oz[k];
   }
   EXPECT_GT(moved, balls / 2) << "of " << balls << " points: the sides moved them otherwise";
   EXPECT_GT(zero, 5u);
-  EXPECT_EQ(still, zero) << "points with a zero input normal left in place";
+  // A zero input normal agrees with no other point (fewer than 1 / SF_SIDE_TRUST of them): the
+  // step averages the whole ball, as without the sides.
+  EXPECT_EQ(whole, zero) << "points with a zero input normal";
   std::size_t no_frame = 0;
   for (auto f : rn.flags) no_frame += (f & SF_FLAG_ISOLATED) != 0;
   EXPECT_GE(no_frame, 30u) << "isolated balls in the normals stage";

@@ -160,15 +160,20 @@ TEST(ThinWalls, CliAndInfoReportTheWallsAndZeroTurnsTheTestOff) {
 }
 
 // A wall whose sheets lie closer than the thin-wall test can tell (2.5 noise deviations), each
-// with its outward normal given, as a scanner or a mesh exports them: with the input normals
-// the bilateral base leaves the other side out of each point's mean, so the sides stay apart.
-TEST(ThinWalls, InputNormalsKeepTheSidesApartBelowTheWallTest) {
-  const unsigned seed = 6500;
+// with its outward normal given, as a scanner or a mesh exports them (sheet 0 faces down, sheet
+// 1 up), a share `flipped` of the normals' signs turned at random.
+struct CloseWall {
+  Slab slab;
+  simfilter::PointCloud cloud;
+};
+
+CloseWall close_wall(unsigned seed, double flipped) {
   constexpr double kClose = kGap / 2.5;  // noise deviation: the sheets 2.5 deviations apart
   std::mt19937_64 g(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> e(0.0, kClose);
-  Slab s;
+  CloseWall w;
+  Slab& s = w.slab;
   std::vector<float> nz;
   for (int k = 0; k < 2; ++k)
     for (int i = 0; i < kPerSheet; ++i) {
@@ -176,33 +181,77 @@ TEST(ThinWalls, InputNormalsKeepTheSidesApartBelowTheWallTest) {
       s.y.push_back(u(g) + e(g));
       s.z.push_back(k * kGap + e(g));
       s.sheet.push_back(k);
-      nz.push_back(k == 0 ? -1.0f : 1.0f);  // sheet 0 faces down, sheet 1 up
+      nz.push_back((k == 0 ? -1.0f : 1.0f) * (u(g) < flipped ? -1.0f : 1.0f));
     }
-  simfilter::PointCloud in = simfilter::make_cloud(s.x, s.y, s.z);
+  w.cloud = simfilter::make_cloud(s.x, s.y, s.z);
   for (const char* name : {"nx", "ny", "nz"}) {
     simfilter::Attribute a{name, simfilter::ScalarType::Float32, {}};
     a.bytes.assign(nz.size() * sizeof(float), 0);
     if (std::string(name) == "nz") std::memcpy(a.bytes.data(), nz.data(), a.bytes.size());
-    in.attributes.push_back(a);
+    w.cloud.attributes.push_back(a);
   }
+  return w;
+}
+
+// denoise on the bilateral base (the base the sides apply to), sides on or off.
+simfilter::DenoiseReport denoise_wall(simfilter::PointCloud& c, bool sides) {
   simfilter::DenoiseParams p;
   p.backend = simfilter::Backend::Reference;
   p.radius = kRadius;
-  p.base = simfilter::SmoothBase::Bilateral;  // the base the sides apply to
-  simfilter::PointCloud on = in;
-  const simfilter::DenoiseReport rep = simfilter::denoise(on, p);
+  p.base = simfilter::SmoothBase::Bilateral;
+  p.separate_sides = sides;
+  return simfilter::denoise(c, p);
+}
+
+// With the input normals, the bilateral base leaves the other side out of each point's mean, so
+// the sides stay apart.
+TEST(ThinWalls, InputNormalsKeepTheSidesApartBelowTheWallTest) {
+  const unsigned seed = 6500;
+  const CloseWall w = close_wall(seed, 0.0);
+  simfilter::PointCloud on = w.cloud, off = w.cloud;
+  const simfilter::DenoiseReport rep = denoise_wall(on, true);
   EXPECT_TRUE(rep.sides) << "seed " << seed;
   EXPECT_EQ(rep.wall_gap, 0.0) << "seed " << seed;  // too close for the wall test
-  EXPECT_EQ(on.find("nz")->bytes, in.find("nz")->bytes) << "seed " << seed;  // passed through
-  p.separate_sides = false;
-  simfilter::PointCloud off = in;
-  const simfilter::DenoiseReport rep_off = simfilter::denoise(off, p);
-  EXPECT_FALSE(rep_off.sides) << "seed " << seed;
+  // 0.71 at this seed: in a ball across the wall the nearest points of either side mix.
+  EXPECT_GT(rep.sides_agreement, 0.6) << "seed " << seed;
+  EXPECT_EQ(on.find("nz")->bytes, w.cloud.find("nz")->bytes) << "seed " << seed;  // kept
+  EXPECT_FALSE(denoise_wall(off, false).sides) << "seed " << seed;
   // Measured at this seed: each point 0.39 of the input's RMS from its own sheet with the sides
   // apart, 0.64 without, where the mean weighs in the other side's points (the sheets' mean
   // heights stay 0.98 of the gap apart either way: the pull is symmetric).
-  const Sheets noisy = sheets_of(in, s), kept = sheets_of(on, s), mixed = sheets_of(off, s);
+  const Sheets noisy = sheets_of(w.cloud, w.slab), kept = sheets_of(on, w.slab),
+               mixed = sheets_of(off, w.slab);
   EXPECT_LT(kept.rms, 0.5 * noisy.rms) << "seed " << seed;
   EXPECT_LT(kept.rms, 0.75 * mixed.rms) << "seed " << seed;
   EXPECT_GT(kept.separation, 0.9 * kGap) << "seed " << seed;
+}
+
+// A few flipped normals: the rest keep the sides apart. On a wall a flipped point agrees with
+// the other side (near half of its ball, more than the quarter it takes to be trusted) and
+// averages that side: the cost of the flips. Random signs: the cloud's normals are not oriented
+// (fewer than half of the points agree with most of their 16 nearest), the sides stay off.
+TEST(ThinWalls, FlippedInputNormalsAreTrustedOnlyWhereTheyAgree) {
+  const unsigned seed = 6600;
+  const CloseWall clean = close_wall(seed, 0.0), few = close_wall(seed, 0.05),
+                  random = close_wall(seed, 0.5);
+  simfilter::PointCloud c = clean.cloud, f = few.cloud, f_off = few.cloud, r = random.cloud,
+                        r_off = random.cloud;
+  denoise_wall(c, true);
+  const simfilter::DenoiseReport rep_f = denoise_wall(f, true);
+  denoise_wall(f_off, false);
+  const simfilter::DenoiseReport rep_r = denoise_wall(r, true);
+  denoise_wall(r_off, false);
+  const Sheets noisy = sheets_of(clean.cloud, clean.slab), kept = sheets_of(c, clean.slab),
+               kept_few = sheets_of(f, few.slab), mixed = sheets_of(f_off, few.slab);
+  // Measured at this seed, RMS from each point's own sheet over the input's: 0.39 with the clean
+  // normals, 0.59 with 5 % flipped, 0.72 with the sides off; agreement 0.67 (5 % flipped),
+  // 0.40 (random signs).
+  EXPECT_GT(noisy.rms, 0.0) << "seed " << seed;
+  EXPECT_TRUE(rep_f.sides) << "seed " << seed;
+  EXPECT_LT(kept_few.rms, 1.7 * kept.rms) << "seed " << seed;
+  EXPECT_LT(kept_few.rms, 0.9 * mixed.rms) << "seed " << seed;
+  EXPECT_FALSE(rep_r.sides) << "seed " << seed;
+  EXPECT_LT(rep_r.sides_agreement, 0.45) << "seed " << seed;
+  EXPECT_EQ(r.x, r_off.x) << "seed " << seed;  // random signs: the sides-off output, bit for bit
+  EXPECT_EQ(r.z, r_off.z) << "seed " << seed;
 }

@@ -51,7 +51,9 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
   sub->add_option("--separate-sides", o->params.separate_sides,
                   "With input normals (nx, ny, nz) orienting the normals: the bilateral base "
                   "leaves out the neighbours whose input normal points against the point's "
-                  "own, so both sides of a part thinner than the ball stay apart; 0 = off")
+                  "own, so both sides of a part thinner than the ball stay apart (not for a "
+                  "point whose normal disagrees with most of its ball, nor when the normals' "
+                  "signs look random); 0 = off")
       ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "

@@ -291,6 +291,9 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
     s.add("thin_walls", "balls holding two sheets", rep.thin_walls, "(share)");
     s.add("wall_gap", "thin walls' gap (0 = none)", rep.wall_gap, "(length)");
     s.add("sides", "sides kept apart by input normals", rep.sides ? "yes" : "no");
+    if (rep.sides_agreement >= 0)
+      s.add("sides_agreement", "input normals agreeing with their ball", rep.sides_agreement,
+            "(share; under 0.5: random signs, sides off)");
   }
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(rep.octree_level));
   if (rep.passes > 0) {

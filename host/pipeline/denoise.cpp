@@ -17,6 +17,7 @@
 #include "common/median.hpp"
 #include "common/plane_fit.hpp"
 #include "common/sf_morton.h"
+#include "octree/sample_map.hpp"
 #include "pipeline/stages.hpp"
 
 #if defined(SIMFILTER_HAVE_OPENCL) && __has_include("opencl/opencl_backend.hpp")
@@ -374,7 +375,45 @@ struct BaseChoice {
   double output_reading = 0.0;  // first pass on the MCM base: median input-to-output / input_noise
   // detect_thin_walls of the input (first pass; all 0: not read)
   ThinWalls walls;
+  double sides_agreement = -1.0;  // normals_agreement of the input (< 0: not read)
 };
+
+// Input normals whose signs agree with their neighbours' at fewer sampled points than this are
+// not oriented (random signs): separate_sides then stays off. bench/quality, input normals: the
+// true normals of the 60 PU-Net cells read 0.64 (casting 3 %, its walls: half of a ball lies on
+// the other side) to 1.0, the same with half of the signs flipped 0.34-0.43.
+constexpr double kSidesAgreement = 0.5;
+// The nearest points whose signs are counted: an even count, so that random signs agree with
+// more than half of them at under half of the points (binomial: 0.40 for 16).
+constexpr std::size_t kAgreementNeighbors = 16;
+
+// Share of the sampled points (at most 5,000, as detect_thin_walls) whose input normal (b.in*,
+// in tree order) agrees, dot > 0, with more than half of its kAgreementNeighbors nearest (in
+// its ball; a sample with fewer is skipped).
+double normals_agreement(const Octree& tree, const Buffers& b, float radius, int threads) {
+  constexpr std::size_t kSample = 5000, kMinPerWorker = 256;
+  const auto& X = tree.sorted_x();
+  const auto& Y = tree.sorted_y();
+  const auto& Z = tree.sorted_z();
+  using Near = std::vector<std::pair<float, std::uint32_t>>;
+  const auto agrees = octree_detail::map_balls<std::uint8_t, Near>(
+      tree, radius, kSample, kAgreementNeighbors + 1, threads, kMinPerWorker,
+      [&](std::size_t k, const std::vector<std::uint32_t>& ball, Near& near) {
+        near.clear();
+        for (std::uint32_t q : ball)
+          if (q != k) near.emplace_back(sf_dist2(X[k], Y[k], Z[k], X[q], Y[q], Z[q]), q);
+        std::nth_element(near.begin(), near.begin() + (kAgreementNeighbors - 1), near.end());
+        std::size_t same = 0;
+        for (std::size_t j = 0; j < kAgreementNeighbors; ++j) {
+          const std::uint32_t q = near[j].second;
+          same += b.inx[k] * b.inx[q] + b.iny[k] * b.iny[q] + b.inz[k] * b.inz[q] > 0.f;
+        }
+        return static_cast<std::uint8_t>(2 * same > kAgreementNeighbors);
+      });
+  if (agrees.empty()) return 1.0;
+  return static_cast<double>(std::count(agrees.begin(), agrees.end(), 1)) /
+         static_cast<double>(agrees.size());
+}
 
 // More than this share of balls holding two sheets is a cloud with walls thinner than the ball:
 // 2-5 % on every bench cloud without such walls (sheets under 4 noise deviations apart, or none;
@@ -403,6 +442,7 @@ void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p
   r.thin_walls = c.walls.fraction;
   r.wall_gap = thin_walls_found(c) ? c.walls.gap : 0.0;
   r.sides = sp.sides && r.base == "bilateral";
+  r.sides_agreement = c.sides_agreement;
 }
 
 // Median distance between the points of two position sets of the same size and order.
@@ -541,10 +581,17 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   const bool gauge = !choice.decided && p.mcm_stop > 0.0 && p.base != SmoothBase::Bilateral;
   // A cloud without features takes a wider similarity width (featureless_sigma_scale).
   const bool shape = !choice.decided && p.sigma == 0.0 && p.featureless_sigma_scale > 0.0;
-  if (walls || checks || gauge || shape) {
+  // Input normals with random signs would split every ball at random: read them first.
+  const bool sides = !choice.decided && sp.sides;
+  if (walls || checks || gauge || shape || sides) {
     run.timed("octree", nullptr,
               [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
     built = true;
+  }
+  if (sides) {
+    run.timed("base_choice", nullptr,
+              [&] { choice.sides_agreement = normals_agreement(tree, b, sp.radius, p.threads); });
+    sp.sides = choice.sides_agreement >= kSidesAgreement;  // for every pass
   }
   if (shape && choice.feature_share < 0.0)
     run.timed("base_choice", nullptr,

@@ -324,18 +324,29 @@ class ReferenceBackend final : public StageBackend {
         continue;
       }
       const sf_vec3 nrm = fit_plane(tree, pk, ball, nullptr).eig.vec[0];
-      float sw = 0.f, swd = 0.f;
+      // Sums over the whole ball, and over the point's own side (sides: itself and the q whose
+      // input normal agrees with its own), in ball order.
+      float sw = 0.f, swd = 0.f, tw = 0.f, twd = 0.f;
+      std::uint32_t agree = 0;
       const sf_vec3 side = p.sides ? at(b.inx, b.iny, b.inz, k) : sf_v3(0.f, 0.f, 0.f);
       for (std::uint32_t q : ball) {
-        if (p.sides && q != k && !(sf_dot(side, at(b.inx, b.iny, b.inz, q)) > 0.f)) continue;
         const sf_vec3 d = sf_sub(sf_v3(X[q], Y[q], Z[q]), pk);
         const float dd2 = sf_dot(d, d);
         const float dn = sf_dot(nrm, d);
         const float w = SF_EXP(-(dd2 * inv2d)) * SF_EXP(-(dn * dn * inv2n));
         sw = sw + w;
         swd = swd + w * dn;
+        if (!p.sides) continue;
+        const bool same = q != k && sf_dot(side, at(b.inx, b.iny, b.inz, q)) > 0.f;
+        agree += same ? 1u : 0u;
+        if (same || q == k) {
+          tw = tw + w;
+          twd = twd + w * dn;
+        }
       }
-      put(b.ox, b.oy, b.oz, k, sf_add(pk, sf_scale(nrm, swd / sw)));
+      const bool trusted =
+          p.sides && SF_SIDE_TRUST * agree >= static_cast<std::uint32_t>(ball.size()) - 1u;
+      put(b.ox, b.oy, b.oz, k, sf_add(pk, sf_scale(nrm, trusted ? twd / tw : swd / sw)));
     }
   }
 

@@ -215,10 +215,15 @@ struct DenoiseParams {
                                ///< out of a point's weighted mean every neighbour whose input
                                ///< normal points against the point's own (dot <= 0), so the
                                ///< two sides of a part thinner than the ball stay apart, as
-                               ///< CGAL's bilateral does with its normal weight. No effect on
-                               ///< the MCM base or without input normals. bench/quality, sides:
-                               ///< PU-Net 5k with the true normals given, geometric-mean ratio
-                               ///< to the bilateral 0.767 -> 0.720 (casting 2 % 1.185 -> 0.761)
+                               ///< CGAL's bilateral does with its normal weight. A point whose
+                               ///< normal agrees with under a quarter of its ball (a flipped
+                               ///< sign) averages the whole ball; normals whose signs look
+                               ///< random (report sides_agreement under 0.5) leave the sides
+                               ///< off. No effect on the MCM base or without input normals.
+                               ///< bench/quality, input normals: PU-Net 5k with the true normals
+                               ///< given, geometric-mean ratio to the bilateral 0.749 -> 0.720
+                               ///< (casting 2 % 1.185 -> 0.767); 5 % of the signs flipped 0.757
+                               ///< -> 0.737
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
@@ -293,6 +298,9 @@ struct DenoiseReport {
                                ///< walls, length units; 0 = no thin walls
   bool sides = false;          ///< the bilateral base kept the sides apart by the input normals
                                ///< (DenoiseParams::separate_sides)
+  double sides_agreement = -1.0;  ///< share of sampled points whose input normal agrees with
+                                  ///< most of its ball's: under 0.5 the signs are taken as
+                                  ///< random and the sides stay off; negative = not read
   std::vector<StageTime> stages;
   double total_seconds = 0.0;
 };

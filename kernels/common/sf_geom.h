@@ -110,6 +110,12 @@ SF_EXP_VEC(16)
 /* Minimum ball count (self included) to fit a plane. */
 #define SF_MIN_BALL 4u
 
+/* A bilateral step keeping the sides apart (DenoiseParams::separate_sides) trusts a point's
+ * input normal when it agrees (dot > 0) with at least 1 / SF_SIDE_TRUST of the other points of
+ * its ball: a lone flipped normal disagrees with nearly all of them and would leave its point
+ * averaging the far side only; such a point averages the whole ball. */
+#define SF_SIDE_TRUST 4u
+
 typedef struct {
   float x, y, z;
 } sf_vec3;
