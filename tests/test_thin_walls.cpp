@@ -255,3 +255,22 @@ TEST(ThinWalls, FlippedInputNormalsAreTrustedOnlyWhereTheyAgree) {
   EXPECT_EQ(r.x, r_off.x) << "seed " << seed;  // random signs: the sides-off output, bit for bit
   EXPECT_EQ(r.z, r_off.z) << "seed " << seed;
 }
+
+// The CLI reads the normals from the file, reports the sides and their agreement, and
+// --separate-sides 0 turns them off.
+TEST(ThinWalls, CliReportsTheSidesAndZeroTurnsThemOff) {
+  const unsigned seed = 6700;
+  const std::string in = simfilter_test::tmp("sides_in.ply");
+  const std::string out = simfilter_test::tmp("sides_out.ply");
+  simfilter::write_cloud(in, close_wall(seed, 0.0).cloud);
+  const std::string base = "--json denoise " + in + " -o " + out +
+                           " --backend reference --base bilateral --radius " +
+                           std::to_string(kRadius);
+  std::string text;
+  ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
+  EXPECT_NE(text.find("\"sides\":\"yes\""), std::string::npos) << text << "\nseed " << seed;
+  EXPECT_GT(simfilter_test::json_number(text, "sides_agreement"), 0.6) << text << "\nseed " << seed;
+  ASSERT_EQ(simfilter_test::run_cli(base + " --separate-sides 0", &text), 0) << text;
+  EXPECT_NE(text.find("\"sides\":\"no\""), std::string::npos) << text << "\nseed " << seed;
+  EXPECT_EQ(text.find("sides_agreement"), std::string::npos) << text << "\nseed " << seed;
+}
