@@ -161,13 +161,13 @@ TEST(ThinWalls, CliAndInfoReportTheWallsAndZeroTurnsTheTestOff) {
 
 // A wall whose sheets lie closer than the thin-wall test can tell (2.5 noise deviations), each
 // with its outward normal given, as a scanner or a mesh exports them (sheet 0 faces down, sheet
-// 1 up), a share `flipped` of the normals' signs turned at random.
+// 1 up), a share `flipped` of the normals' signs turned at random; `sheets` 1: sheet 0 alone.
 struct CloseWall {
   Slab slab;
   simfilter::PointCloud cloud;
 };
 
-CloseWall close_wall(unsigned seed, double flipped) {
+CloseWall close_wall(unsigned seed, double flipped, int sheets = 2) {
   constexpr double kClose = kGap / 2.5;  // noise deviation: the sheets 2.5 deviations apart
   std::mt19937_64 g(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -175,7 +175,7 @@ CloseWall close_wall(unsigned seed, double flipped) {
   CloseWall w;
   Slab& s = w.slab;
   std::vector<float> nz;
-  for (int k = 0; k < 2; ++k)
+  for (int k = 0; k < sheets; ++k)
     for (int i = 0; i < kPerSheet; ++i) {
       s.x.push_back(u(g) + e(g));
       s.y.push_back(u(g) + e(g));
@@ -273,4 +273,29 @@ TEST(ThinWalls, CliReportsTheSidesAndZeroTurnsThemOff) {
   ASSERT_EQ(simfilter_test::run_cli(base + " --separate-sides 0", &text), 0) << text;
   EXPECT_NE(text.find("\"sides\":\"no\""), std::string::npos) << text << "\nseed " << seed;
   EXPECT_EQ(text.find("sides_agreement"), std::string::npos) << text << "\nseed " << seed;
+}
+
+// With trusted normals, balls holding the far side of a thin solid (opposite normals, behind)
+// take the bilateral base where MCM would be kept; flipped signs on one sheet do not.
+TEST(ThinWalls, OppositeNormalsBehindTakeTheBilateralBase) {
+  const unsigned seed = 6800;
+  simfilter::DenoiseParams p;
+  p.backend = simfilter::Backend::Reference;
+  p.radius = kRadius;
+  p.mcm_stop = 0.0;  // MCM kept unless a check switches the base: only the normals' can here
+  p.mcm_collapse = 0.0;
+  simfilter::PointCloud wall = close_wall(seed, 0.0).cloud;
+  const simfilter::DenoiseReport rep = simfilter::denoise(wall, p);
+  EXPECT_GT(rep.sides_opposite, 0.35) << "seed " << seed;
+  EXPECT_EQ(rep.base, "bilateral") << "seed " << seed;
+  EXPECT_EQ(rep.base_reason, "opposite normals") << "seed " << seed;
+  EXPECT_TRUE(rep.sides) << "seed " << seed;
+  // One sheet, a fifth of its signs flipped: the flipped points lie in front as often as
+  // behind, and the sides stay on (most points agree with most of their nearest).
+  simfilter::PointCloud sheet = close_wall(seed, 0.2, 1).cloud;
+  const simfilter::DenoiseReport one = simfilter::denoise(sheet, p);
+  EXPECT_GE(one.sides_agreement, 0.5) << "seed " << seed;
+  EXPECT_LT(std::abs(one.sides_opposite), 0.1) << "seed " << seed;
+  EXPECT_EQ(one.base, "mcm") << "seed " << seed;
+  EXPECT_EQ(one.base_reason, "MCM kept") << "seed " << seed;
 }

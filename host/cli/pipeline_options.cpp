@@ -294,6 +294,9 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
     if (rep.sides_agreement >= 0)
       s.add("sides_agreement", "input normals agreeing with their ball", rep.sides_agreement,
             "(share; under 0.5: random signs, sides off)");
+    if (rep.sides_opposite >= 0)
+      s.add("sides_opposite", "balls holding both sides by input normals", rep.sides_opposite,
+            "(share)");
   }
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(rep.octree_level));
   if (rep.passes > 0) {

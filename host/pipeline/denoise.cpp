@@ -375,7 +375,8 @@ struct BaseChoice {
   double output_reading = 0.0;  // first pass on the MCM base: median input-to-output / input_noise
   // detect_thin_walls of the input (first pass; all 0: not read)
   ThinWalls walls;
-  double sides_agreement = -1.0;  // normals_agreement of the input (< 0: not read)
+  double sides_agreement = -1.0;  // read_sides of the input (< 0: not read)
+  double sides_opposite = -1.0;
 };
 
 // Input normals whose signs agree with their neighbours' at fewer sampled points than this are
@@ -387,32 +388,71 @@ constexpr double kSidesAgreement = 0.5;
 // more than half of them at under half of the points (binomial: 0.40 for 16).
 constexpr std::size_t kAgreementNeighbors = 16;
 
-// Share of the sampled points (at most 5,000, as detect_thin_walls) whose input normal (b.in*,
-// in tree order) agrees, dot > 0, with more than half of its kAgreementNeighbors nearest (in
-// its ball; a sample with fewer is skipped).
-double normals_agreement(const Octree& tree, const Buffers& b, float radius, int threads) {
+// A ball whose points include at least 1 / kOppositePart with a normal more than 120 degrees
+// from its centre's (dot < -0.5) holds both sides of a part thinner than the ball when those
+// points lie behind the centre (their mean height along its normal below the mean of the points
+// facing its way, dot > 0.5): the far side of a thin solid. Flipped signs put such points in
+// front as often as behind, so the reading counts the balls with them behind less those with
+// them in front; over kOppositeShare, a cloud of thin parts (bench/quality, input normals:
+// PU-Net casting and chair 0.49-0.69 with their true normals, every other PU-Net, PCPNet and
+// 100k cloud 0.17 at most, 20 % of the signs flipped at most 0.17 off the casting and chair).
+constexpr std::size_t kOppositePart = 5;
+constexpr double kOppositeShare = 0.35;
+
+struct SidesReading {
+  double agreement = 1.0;  // share of samples agreeing with most of their nearest
+  double opposite = 0.0;   // share of samples whose ball holds the far side, less in front
+};
+
+// Over the sampled points (at most 5,000, as detect_thin_walls; a ball of fewer than
+// kAgreementNeighbors + 1 points is skipped): the share whose input normal (b.in*, in tree
+// order) agrees, dot > 0, with more than half of its kAgreementNeighbors nearest, and the
+// reading of both sides (kOppositePart).
+SidesReading read_sides(const Octree& tree, const Buffers& b, float radius, int threads) {
   constexpr std::size_t kSample = 5000, kMinPerWorker = 256;
   const auto& X = tree.sorted_x();
   const auto& Y = tree.sorted_y();
   const auto& Z = tree.sorted_z();
   using Near = std::vector<std::pair<float, std::uint32_t>>;
-  const auto agrees = octree_detail::map_balls<std::uint8_t, Near>(
+  struct Read {
+    bool agrees;
+    int side;  // +1: the far side behind, -1: in front, 0: not both sides
+  };
+  const auto reads = octree_detail::map_balls<Read, Near>(
       tree, radius, kSample, kAgreementNeighbors + 1, threads, kMinPerWorker,
       [&](std::size_t k, const std::vector<std::uint32_t>& ball, Near& near) {
+        auto dot = [&](std::uint32_t q) {
+          return b.inx[k] * b.inx[q] + b.iny[k] * b.iny[q] + b.inz[k] * b.inz[q];
+        };
         near.clear();
-        for (std::uint32_t q : ball)
-          if (q != k) near.emplace_back(sf_dist2(X[k], Y[k], Z[k], X[q], Y[q], Z[q]), q);
+        std::size_t opposite = 0, facing = 0;
+        double h_opposite = 0.0, h_facing = 0.0;  // summed heights along the centre's normal
+        for (std::uint32_t q : ball) {
+          if (q == k) continue;
+          near.emplace_back(sf_dist2(X[k], Y[k], Z[k], X[q], Y[q], Z[q]), q);
+          const float d = dot(q);
+          if (!(d < -0.5f || d > 0.5f)) continue;
+          const double h =
+              b.inx[k] * (X[q] - X[k]) + b.iny[k] * (Y[q] - Y[k]) + b.inz[k] * (Z[q] - Z[k]);
+          (d < 0.f ? h_opposite : h_facing) += h;
+          ++(d < 0.f ? opposite : facing);
+        }
         std::nth_element(near.begin(), near.begin() + (kAgreementNeighbors - 1), near.end());
         std::size_t same = 0;
-        for (std::size_t j = 0; j < kAgreementNeighbors; ++j) {
-          const std::uint32_t q = near[j].second;
-          same += b.inx[k] * b.inx[q] + b.iny[k] * b.iny[q] + b.inz[k] * b.inz[q] > 0.f;
-        }
-        return static_cast<std::uint8_t>(2 * same > kAgreementNeighbors);
+        for (std::size_t j = 0; j < kAgreementNeighbors; ++j) same += dot(near[j].second) > 0.f;
+        Read r{2 * same > kAgreementNeighbors, 0};
+        if (kOppositePart * opposite >= near.size() && facing > 0)
+          r.side = h_opposite / opposite < h_facing / facing ? 1 : -1;
+        return r;
       });
-  if (agrees.empty()) return 1.0;
-  return static_cast<double>(std::count(agrees.begin(), agrees.end(), 1)) /
-         static_cast<double>(agrees.size());
+  SidesReading r;
+  if (reads.empty()) return r;
+  const double n = static_cast<double>(reads.size());
+  r.agreement = std::count_if(reads.begin(), reads.end(), [](Read v) { return v.agrees; }) / n;
+  int side = 0;
+  for (const Read& v : reads) side += v.side;
+  r.opposite = side / n;
+  return r;
 }
 
 // More than this share of balls holding two sheets is a cloud with walls thinner than the ball:
@@ -443,6 +483,7 @@ void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p
   r.wall_gap = thin_walls_found(c) ? c.walls.gap : 0.0;
   r.sides = sp.sides && r.base == "bilateral";
   r.sides_agreement = c.sides_agreement;
+  r.sides_opposite = c.sides_opposite;
 }
 
 // Median distance between the points of two position sets of the same size and order.
@@ -589,9 +630,11 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     built = true;
   }
   if (sides) {
-    run.timed("base_choice", nullptr,
-              [&] { choice.sides_agreement = normals_agreement(tree, b, sp.radius, p.threads); });
-    sp.sides = choice.sides_agreement >= kSidesAgreement;  // for every pass
+    SidesReading s;
+    run.timed("base_choice", nullptr, [&] { s = read_sides(tree, b, sp.radius, p.threads); });
+    choice.sides_agreement = s.agreement;
+    choice.sides_opposite = s.opposite;
+    sp.sides = s.agreement >= kSidesAgreement;  // for every pass
   }
   if (shape && choice.feature_share < 0.0)
     run.timed("base_choice", nullptr,
@@ -625,8 +668,16 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     const double moved = check ? median_distance(b.px, b.py, b.pz, b.sx, b.sy, b.sz) : 0.0;
     if (check && choice.input_noise > 0.0) choice.collapse_reading = moved / choice.input_noise;
     const bool collapsed = check && moved > p.mcm_collapse * choice.input_noise;
-    if (first_auto && (mcm_stopped || collapsed)) {
-      choice.reason = mcm_stopped ? "MCM stopped early" : "MCM collapse";
+    // Trusted input normals show both sides of thin parts in many balls: MCM pulls the sides
+    // together, the bilateral base keeps them apart (bench/quality, input normals: PU-Net chair
+    // 2 % 1.076 -> 0.836 of the bilateral). After the two checks above, whose reasons set the
+    // base's width and the extra pass.
+    const bool opposite = first_auto && !mcm_stopped && !collapsed && sp.sides &&
+                          choice.sides_opposite > kOppositeShare;
+    if (first_auto && (mcm_stopped || collapsed || opposite)) {
+      choice.reason = mcm_stopped ? "MCM stopped early"
+                      : collapsed ? "MCM collapse"
+                                  : "opposite normals";
       choice.collapse = collapsed;
       // The ball is large against the shape: MCM shrinks it from the second step on. The
       // bilateral base keeps it (bench/quality: PU-Net 5k 44 -> 56 of 60 cells won).

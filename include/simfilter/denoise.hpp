@@ -301,6 +301,8 @@ struct DenoiseReport {
   double sides_agreement = -1.0;  ///< share of sampled points whose input normal agrees with
                                   ///< most of its ball's: under 0.5 the signs are taken as
                                   ///< random and the sides stay off; negative = not read
+  double sides_opposite = -1.0;  ///< share of sampled balls holding both sides of a thin part
+                                 ///< (input normals over 120 degrees apart); negative = not read
   std::vector<StageTime> stages;
   double total_seconds = 0.0;
 };
