@@ -28,10 +28,10 @@ struct Slab {
   std::vector<int> sheet;  // 0 or 1: which sheet the point was drawn on
 };
 
-Slab slab(unsigned seed, int sheets) {
+Slab slab(unsigned seed, int sheets, double noise = kNoise) {
   std::mt19937_64 g(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::normal_distribution<double> e(0.0, kNoise);
+  std::normal_distribution<double> e(0.0, noise);
   Slab s;
   for (int k = 0; k < sheets; ++k)
     for (int i = 0; i < kPerSheet; ++i) {
@@ -169,21 +169,14 @@ struct CloseWall {
 
 CloseWall close_wall(unsigned seed, double flipped, int sheets = 2) {
   constexpr double kClose = kGap / 2.5;  // noise deviation: the sheets 2.5 deviations apart
-  std::mt19937_64 g(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::normal_distribution<double> e(0.0, kClose);
   CloseWall w;
-  Slab& s = w.slab;
+  w.slab = slab(seed, sheets, kClose);
+  std::mt19937_64 g(seed + 1);  // the flips, apart from the points
+  std::uniform_real_distribution<double> u(0.0, 1.0);
   std::vector<float> nz;
-  for (int k = 0; k < sheets; ++k)
-    for (int i = 0; i < kPerSheet; ++i) {
-      s.x.push_back(u(g) + e(g));
-      s.y.push_back(u(g) + e(g));
-      s.z.push_back(k * kGap + e(g));
-      s.sheet.push_back(k);
-      nz.push_back((k == 0 ? -1.0f : 1.0f) * (u(g) < flipped ? -1.0f : 1.0f));
-    }
-  w.cloud = simfilter::make_cloud(s.x, s.y, s.z);
+  for (int k : w.slab.sheet)
+    nz.push_back((k == 0 ? -1.0f : 1.0f) * (u(g) < flipped ? -1.0f : 1.0f));
+  w.cloud = simfilter::make_cloud(w.slab.x, w.slab.y, w.slab.z);
   for (const char* name : {"nx", "ny", "nz"}) {
     simfilter::Attribute a{name, simfilter::ScalarType::Float32, {}};
     a.bytes.assign(nz.size() * sizeof(float), 0);
@@ -212,7 +205,7 @@ TEST(ThinWalls, InputNormalsKeepTheSidesApartBelowTheWallTest) {
   const simfilter::DenoiseReport rep = denoise_wall(on, true);
   EXPECT_TRUE(rep.sides) << "seed " << seed;
   EXPECT_EQ(rep.wall_gap, 0.0) << "seed " << seed;  // too close for the wall test
-  // 0.71 at this seed: in a ball across the wall the nearest points of either side mix.
+  // 0.72 at this seed: in a ball across the wall the nearest points of either side mix.
   EXPECT_GT(rep.sides_agreement, 0.6) << "seed " << seed;
   EXPECT_EQ(on.find("nz")->bytes, w.cloud.find("nz")->bytes) << "seed " << seed;  // kept
   EXPECT_FALSE(denoise_wall(off, false).sides) << "seed " << seed;
@@ -244,8 +237,8 @@ TEST(ThinWalls, FlippedInputNormalsAreTrustedOnlyWhereTheyAgree) {
   const Sheets noisy = sheets_of(clean.cloud, clean.slab), kept = sheets_of(c, clean.slab),
                kept_few = sheets_of(f, few.slab), mixed = sheets_of(f_off, few.slab);
   // Measured at this seed, RMS from each point's own sheet over the input's: 0.39 with the clean
-  // normals, 0.59 with 5 % flipped, 0.72 with the sides off; agreement 0.67 (5 % flipped),
-  // 0.40 (random signs).
+  // normals, 0.60 with 5 % flipped, 0.73 with the sides off; agreement 0.67 (5 % flipped),
+  // 0.39 (random signs).
   EXPECT_GT(noisy.rms, 0.0) << "seed " << seed;
   EXPECT_TRUE(rep_f.sides) << "seed " << seed;
   EXPECT_LT(kept_few.rms, 1.7 * kept.rms) << "seed " << seed;
@@ -286,7 +279,7 @@ TEST(ThinWalls, OppositeNormalsBehindTakeTheBilateralBase) {
   p.mcm_collapse = 0.0;
   simfilter::PointCloud wall = close_wall(seed, 0.0).cloud;
   const simfilter::DenoiseReport rep = simfilter::denoise(wall, p);
-  EXPECT_GT(rep.sides_opposite, 0.35) << "seed " << seed;
+  EXPECT_GT(rep.sides_opposite, 0.35) << "seed " << seed;  // 0.95 at this seed
   EXPECT_EQ(rep.base, "bilateral") << "seed " << seed;
   EXPECT_EQ(rep.base_reason, "opposite normals") << "seed " << seed;
   EXPECT_TRUE(rep.sides) << "seed " << seed;
@@ -295,7 +288,7 @@ TEST(ThinWalls, OppositeNormalsBehindTakeTheBilateralBase) {
   simfilter::PointCloud sheet = close_wall(seed, 0.2, 1).cloud;
   const simfilter::DenoiseReport one = simfilter::denoise(sheet, p);
   EXPECT_GE(one.sides_agreement, 0.5) << "seed " << seed;
-  EXPECT_LT(std::abs(one.sides_opposite), 0.1) << "seed " << seed;
+  EXPECT_LT(std::abs(one.sides_opposite), 0.1) << "seed " << seed;  // 0.02 (agreement 0.77)
   EXPECT_EQ(one.base, "mcm") << "seed " << seed;
   EXPECT_EQ(one.base_reason, "MCM kept") << "seed " << seed;
 }
