@@ -239,7 +239,7 @@ TEST(ThinWalls, FlippedInputNormalsAreTrustedOnlyWhereTheyAgree) {
   // Measured at this seed, RMS from each point's own sheet over the input's: 0.39 with the clean
   // normals, 0.60 with 5 % flipped, 0.73 with the sides off; agreement 0.67 (5 % flipped),
   // 0.39 (random signs).
-  EXPECT_GT(noisy.rms, 0.0) << "seed " << seed;
+  EXPECT_LT(kept_few.rms, 0.7 * noisy.rms) << "seed " << seed;
   EXPECT_TRUE(rep_f.sides) << "seed " << seed;
   EXPECT_LT(kept_few.rms, 1.7 * kept.rms) << "seed " << seed;
   EXPECT_LT(kept_few.rms, 0.9 * mixed.rms) << "seed " << seed;

@@ -592,7 +592,8 @@ double input_noise(BaseChoice& choice, const PointCloud& cloud, float radius, in
 // extra pass: on PU-Net 5k a third pass lowers the RMSE of nearly every cell above 0.18 x the
 // radius and raises most below 0.15). Not where the base is bilateral for thin parts (walls,
 // either collapse check): a third pass pulls them together (casting 1 %, chair 1 / 2 %: +7 /
-// +5 / +1 %).
+// +5 / +1 %). Where the normals found them ("opposite normals") it may: the sides keep them
+// apart (chair 2 / 3 % with their normals 0.825 / 0.883 of the bilateral, with the pass).
 bool extra_pass(const DenoiseParams& p, BaseChoice& choice, const PointCloud& cloud, float radius) {
   const bool bilateral =
       p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral);
@@ -670,7 +671,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     const bool collapsed = check && moved > p.mcm_collapse * choice.input_noise;
     // Trusted input normals show both sides of thin parts in many balls: MCM pulls the sides
     // together, the bilateral base keeps them apart (bench/quality, input normals: PU-Net chair
-    // 2 % 1.076 -> 0.836 of the bilateral). After the two checks above, whose reasons set the
+    // 2 % 1.076 -> 0.825 of the bilateral). After the two checks above, whose reasons set the
     // base's width and the extra pass.
     const bool opposite = first_auto && !mcm_stopped && !collapsed && sp.sides &&
                           choice.sides_opposite > kOppositeShare;

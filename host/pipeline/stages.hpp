@@ -157,7 +157,8 @@ class StageBackend {
   /// d_n = <n_p, q - p>, w = exp(-d_d^2 / (2 sigma_d^2)) * exp(-d_n^2 / (2 sigma_n^2)),
   /// o = p + (sum(w d_n) / sum(w)) n_p. Fewer than SF_MIN_BALL: o = p, SF_FLAG_BILATERAL set.
   /// p.sides: the sums leave out the q whose input normal has <in_p, in_q> <= 0 (sf_dot; the
-  /// PCA normal still fits the whole ball, and p itself always counts).
+  /// PCA normal still fits the whole ball, and p itself always counts), unless fewer than
+  /// 1 / SF_SIDE_TRUST of the other q agree with p's: then the whole ball's sums.
   virtual void bilateral_step(const Octree& tree, const StageParams& p, Buffers& b) = 0;
 };
 

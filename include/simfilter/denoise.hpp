@@ -27,8 +27,10 @@ enum class Interpolation {
 
 /// What gives the smooth base p_S (ALGORITHM.md section 2).
 enum class SmoothBase {
-  Auto,      ///< Mcm; Bilateral in every pass when the input has thin walls (thin_walls) or the
-             ///< first pass's MCM stops early (mcm_stop) or collapses the shape (mcm_collapse)
+  Auto,      ///< Mcm; Bilateral in every pass when the input has thin walls (thin_walls), the
+             ///< first pass's MCM stops early (mcm_stop) or collapses the shape (mcm_collapse),
+             ///< its output does (output_collapse), or trusted input normals show thin parts
+             ///< (separate_sides)
   Mcm,       ///< mean curvature motion: projection on the ball's regression plane
   Bilateral  ///< bilateral steps (section 7): edge-keeping, and a ball straddling two sheets of
              ///< a thin part does not pull its points together
@@ -219,11 +221,15 @@ struct DenoiseParams {
                                ///< normal agrees with under a quarter of its ball (a flipped
                                ///< sign) averages the whole ball; normals whose signs look
                                ///< random (report sides_agreement under 0.5) leave the sides
-                               ///< off. No effect on the MCM base or without input normals.
-                               ///< bench/quality, input normals: PU-Net 5k with the true normals
-                               ///< given, geometric-mean ratio to the bilateral 0.749 -> 0.720
-                               ///< (casting 2 % 1.185 -> 0.767); 5 % of the signs flipped 0.757
-                               ///< -> 0.737
+                               ///< off. With base Auto, a first pass that would keep the MCM
+                               ///< base takes the bilateral one where the normals show the far
+                               ///< side of thin parts behind in over 0.35 of the balls (report
+                               ///< sides_opposite; reason "opposite normals"). Nothing changes
+                               ///< without input normals. bench/quality, input normals: PU-Net
+                               ///< 5k with the true normals given, geometric-mean ratio to the
+                               ///< bilateral 0.749 (orientation alone) -> 0.716, 60 of 60 cells
+                               ///< (casting 2 % 1.185 -> 0.767, chair 2 % 1.076 -> 0.825); 5 %
+                               ///< of the signs flipped 0.757 -> 0.734
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
@@ -264,8 +270,8 @@ struct DenoiseReport {
   double sigma = 0.0;         ///< similarity width used (last pass), length units
   std::string base;           ///< the smooth base the passes used: "mcm" or "bilateral"
   std::string base_reason;    ///< why: "requested" (DenoiseParams::base), "thin walls", "MCM
-                              ///< stopped early", "MCM collapse", "output collapse" or "MCM
-                              ///< kept" (SmoothBase::Auto)
+                              ///< stopped early", "MCM collapse", "opposite normals", "output
+                              ///< collapse" or "MCM kept" (SmoothBase::Auto)
   double base_sigma_n = 0.0;  ///< bilateral base: the first pass's normal-offset width, length
                               ///< units; 0 when the passes used MCM
   double noise = 0.0;         ///< the input's noise estimate (estimate_noise), length units, when
@@ -299,10 +305,11 @@ struct DenoiseReport {
   bool sides = false;          ///< the bilateral base kept the sides apart by the input normals
                                ///< (DenoiseParams::separate_sides)
   double sides_agreement = -1.0;  ///< share of sampled points whose input normal agrees with
-                                  ///< most of its ball's: under 0.5 the signs are taken as
-                                  ///< random and the sides stay off; negative = not read
-  double sides_opposite = -1.0;  ///< share of sampled balls holding both sides of a thin part
-                                 ///< (input normals over 120 degrees apart); negative = not read
+                                  ///< more than half of its 16 nearest: under 0.5 the signs are
+                                  ///< taken as random and the sides stay off; negative = not read
+  double sides_opposite = -1.0;  ///< share of sampled balls holding the far side of a thin part
+                                 ///< behind their centre (input normals over 120 degrees apart),
+                                 ///< less those holding it in front; negative = not read
   std::vector<StageTime> stages;
   double total_seconds = 0.0;
 };
