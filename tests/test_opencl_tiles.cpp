@@ -1,8 +1,8 @@
 // test_opencl_tiles.cpp: the tiled ball kernels of MCM, normals, frames and the bilateral step (up
-// to 16 points of a cell per work-item, their sums on vector lanes) give the reference's bits where
-// the tiling has its own code paths: cells of more than one tile, tiles whose shared candidate list
-// overflows, balls larger than the per-point member cache, isolated points, and points on the
-// grid's border.
+// to 16 points of a cell per work-item, their sums on vector lanes), and their per-point forms,
+// give the reference's bits where the tiling has its own code paths: cells of more than one tile,
+// tiles whose shared candidate list overflows, balls larger than the per-point member cache,
+// isolated points, and points on the grid's border.
 #include <cstring>
 #include <string>
 
@@ -49,13 +49,16 @@ void expect_same_xyz(const Buffers& r, const Buffers& o, Field x, Field y, Field
   expect_same(r.*z, o.*z, (what + " z").c_str());
 }
 
-TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
-  OCL_REQUIRE_DEVICE();
+// Every ball stage against the reference, bit for bit, with the kernels dispatched one way.
+void expect_ball_stages_give_the_reference_bits(bool tiles) {
   const std::uint32_t seed = 41;
-  SCOPED_TRACE("seed " + std::to_string(seed));
+  SCOPED_TRACE("seed " + std::to_string(seed) +
+               (tiles ? ", tiled kernels" : ", per-point kernels"));
   const Cloud c = clumped_cloud(seed);
   auto ref = simfilter::pipeline::make_reference_backend();
-  auto ocl = simfilter::pipeline::make_opencl_backend(shared_context());
+  simfilter::pipeline::OpenCLTuning tuning;
+  tuning.tiles = tiles;
+  auto ocl = simfilter::pipeline::make_opencl_backend(shared_context(), tuning);
   StageParams sp;
   sp.radius = simfilter::estimate_radius(c.x.data(), c.y.data(), c.z.data(), c.size(), 30);
   Buffers b = input_buffers(c);
@@ -136,6 +139,18 @@ TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
   std::size_t no_frame = 0;
   for (auto f : rn.flags) no_frame += (f & SF_FLAG_ISOLATED) != 0;
   EXPECT_GE(no_frame, 30u) << "isolated balls in the normals stage";
+}
+
+TEST(OpenCLTiles, TiledBallSumsGiveTheReferenceBits) {
+  OCL_REQUIRE_DEVICE();
+  expect_ball_stages_give_the_reference_bits(true);
+}
+
+// The scalar forms of the tiled kernels (OpenCLTuning::tiles = false), which the tiled ones must
+// match lane by lane, keep the reference's bits too.
+TEST(OpenCLTiles, PerPointKernelsGiveTheReferenceBits) {
+  OCL_REQUIRE_DEVICE();
+  expect_ball_stages_give_the_reference_bits(false);
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 // opencl_backend.cpp: host side of the OpenCL stages: uploads the octree as plain arrays, splits
 // the cloud into batches that fit the device's allocation limit, dispatches one work-item per
-// point in sorted order, and collects event-profiled kernel times.
+// point or per tile of a cell's points in sorted order, and collects event-profiled kernel times.
 #include "opencl/opencl_backend.hpp"
 
 #include <algorithm>
@@ -155,7 +155,7 @@ class OpenCLBackend final : public StageBackend {
       // eigen solve and projection, 16 points per work-item on float16 lanes.
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(bt.count) * 9, CL_MEM_READ_WRITE);
       auto iso = ctx_->buffer<cl_uchar>(bt.count, CL_MEM_READ_WRITE);
-      if (!weighted && !(inv_shell > 0.0f)) {
+      if (tuning_.tiles && !weighted && !(inv_shell > 0.0f)) {
         // The default step: tiles of up to 16 points of one cell, one per work-item, their
         // ball sums on vector lanes over the shared candidates (same bits as mcm_moments).
         const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
@@ -205,13 +205,20 @@ class OpenCLBackend final : public StageBackend {
       const cl_uint stride = (bt.count + 15u) / 16u * 16u;
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
       auto ok = ctx_->buffer<cl_uchar>(stride, CL_MEM_READ_WRITE);
-      // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
-      const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
-      Kernel k = kernel(p, "normals_moments_tiles");
-      Args(k) << bt.count << stride << tiles.count << tiles.buf
-              << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y << z << tb
-              << p.radius << mom << ok << fl;
-      launch(k, tiles.count);
+      if (tuning_.tiles) {
+        // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
+        const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
+        Kernel k = kernel(p, "normals_moments_tiles");
+        Args(k) << bt.count << stride << tiles.count << tiles.buf
+                << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y << z << tb
+                << p.radius << mom << ok << fl;
+        launch(k, tiles.count);
+      } else {
+        Kernel k = kernel(p, "normals_moments");
+        Args(k) << bt.first << bt.count << stride << bt.base << x << y << z << tb << p.radius << mom
+                << ok << fl;
+        launch(k, stride);
+      }
       Kernel kf = kernel(p, "normals_finish");
       Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << x << y << z
                << mode << p.orient_point[0] << p.orient_point[1] << p.orient_point[2] << inx << iny
@@ -242,12 +249,19 @@ class OpenCLBackend final : public StageBackend {
       auto fout = out<std::uint8_t>(bt);
       const cl_uint stride = (bt.count + 15u) / 16u * 16u;
       auto mom = ctx_->buffer<float>(static_cast<std::size_t>(stride) * 6, CL_MEM_READ_WRITE);
-      const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
-      Kernel k = kernel(p, "frames_moments_tiles");
-      Args(k) << bt.count << stride << tiles.count << tiles.buf
-              << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y << z << tb
-              << p.radius << nx << ny << nz << fin << mom;
-      launch(k, tiles.count);
+      if (tuning_.tiles) {
+        const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
+        Kernel k = kernel(p, "frames_moments_tiles");
+        Args(k) << bt.count << stride << tiles.count << tiles.buf
+                << static_cast<cl_uint>(bt.first - bt.base) << bt.base << x << y << z << tb
+                << p.radius << nx << ny << nz << fin << mom;
+        launch(k, tiles.count);
+      } else {
+        Kernel k = kernel(p, "frames_moments");
+        Args(k) << bt.first << bt.count << stride << bt.base << x << y << z << tb << p.radius << nx
+                << ny << nz << fin << mom;
+        launch(k, stride);
+      }
       Kernel kf = kernel(p, "frames_finish");
       Args(kf) << bt.count << stride << static_cast<cl_uint>(bt.first - bt.base) << p.frame_gap
                << nx << ny << nz << fin << mom << tx << ty << tz << fout;
@@ -362,13 +376,20 @@ class OpenCLBackend final : public StageBackend {
       auto inz = p.sides ? window(tree, b.inz, bt) : ctx_->buffer<float>(1);
       auto ox = out<float>(bt), oy = out<float>(bt), oz = out<float>(bt);
       auto fl = batch_in(b.flags, bt, CL_MEM_READ_WRITE);
-      // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
-      const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
-      Kernel k = kernel(p, "bilateral_step_tiles");
-      Args(k) << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base) << bt.base
-              << x << y << z << tb << p.radius << inv2d << inv2n << sides << inx << iny << inz << ox
-              << oy << oz << fl;
-      launch(k, tiles.count);
+      if (tuning_.tiles) {
+        // Tiles of up to 16 points of one cell per work-item, as the MCM step's.
+        const Tiles tiles = upload_tiles(cell_tiles(tree, bt, kMcmTile));
+        Kernel k = kernel(p, "bilateral_step_tiles");
+        Args(k) << tiles.count << tiles.buf << static_cast<cl_uint>(bt.first - bt.base) << bt.base
+                << x << y << z << tb << p.radius << inv2d << inv2n << sides << inx << iny << inz
+                << ox << oy << oz << fl;
+        launch(k, tiles.count);
+      } else {
+        Kernel k = kernel(p, "bilateral_step");
+        Args(k) << bt.first << bt.count << bt.base << x << y << z << tb << p.radius << inv2d
+                << inv2n << sides << inx << iny << inz << ox << oy << oz << fl;
+        launch(k, bt.count);
+      }
       fetch(ox, b.ox.data() + bt.first, bt.count);
       fetch(oy, b.oy.data() + bt.first, bt.count);
       fetch(oz, b.oz.data() + bt.first, bt.count);

@@ -21,6 +21,9 @@ struct OpenCLTuning {
   int work_group = 64;          ///< work-items per group (clamped to the device's limit)
   std::uint64_t max_alloc = 0;  ///< largest buffer in bytes before a stage is split into
                                 ///< batches; 0 = the device's CL_DEVICE_MAX_MEM_ALLOC_SIZE
+  bool tiles = true;  ///< ball sums of MCM, normals, frames and the bilateral step on tiles of up
+                      ///< to 16 points of a cell per work-item (false: one point per work-item,
+                      ///< the kernels' scalar forms; the same bits, tests/test_opencl_tiles.cpp)
 };
 
 /// One batch of output points [first, first + count) (whole cells, in sorted order). Every
