@@ -130,7 +130,7 @@ def cmd_real(args):
     subs = ints(args.subsample) if args.subsample else [0]
     for rel, sub in itertools.product(sets, subs):
         for nf in floats(args.noise):
-            case = H.real_case(rel, nf, args.work, subsample=sub)
+            case = H.real_case(rel, nf, args.work, k=args.k, subsample=sub)
             record(args.exp, case, "noisy", "", case.metrics(case.noisy), 0.0, ["-"])
             for mode in args.modes.split(","):
                 if mode.startswith("cgal-"):  # cgal-jet, cgal-bilateral: the peers, same case
@@ -356,6 +356,8 @@ def main():
                    help="denoise, smooth, bilateral (ours); cgal-jet, cgal-bilateral (peers)")
     p.add_argument("--fmt", default="xyz", choices=["xyz", "xyzn"],
                    help="input of our filters: the noisy points, or with the true normals")
+    p.add_argument("--k", type=int, default=30,
+                   help="neighbours: the radius every filter gets unless radius=auto is set")
     peer_opts(p)
     p.add_argument("--set", nargs="*")
     p.add_argument("--grid", nargs="*")
