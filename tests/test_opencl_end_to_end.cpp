@@ -232,6 +232,56 @@ TEST(EndToEndContext, ReusedContextCompilesOnce) {
   EXPECT_EQ(simfilter::denoise(b, p).backend, "reference");
 }
 
+// DenoiseParams::opencl_tiles = false runs the ball kernels' per-point forms (a fresh context
+// each way records which kernels ran) and gives the tiled run's output bit for bit, on both
+// smooth bases and in the bilateral filter.
+TEST(EndToEndContext, PerPointKernelsGiveTheTiledOutput) {
+  OCL_REQUIRE_DEVICE();
+  const std::uint32_t seed = 12;
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  const Cloud c = noisy_cube(3000, 0.01f, seed);
+  const std::string selector = shared_context()->device().selector();
+  for (auto base : {simfilter::SmoothBase::Mcm, simfilter::SmoothBase::Bilateral}) {
+    SCOPED_TRACE(base == simfilter::SmoothBase::Mcm ? "MCM base" : "bilateral base");
+    std::set<std::string> ran[2];
+    simfilter::PointCloud out[2];
+    for (int tiles = 0; tiles < 2; ++tiles) {
+      simfilter::DenoiseParams p;
+      p.backend = simfilter::Backend::OpenCL;
+      p.base = base;
+      p.context = simfilter::make_compute_context(selector);
+      p.opencl_tiles = tiles == 1;
+      out[tiles] = to_cloud(c);
+      simfilter::denoise(out[tiles], p);
+      ran[tiles] = p.context->cl->launched_kernels();
+    }
+    const char* step = base == simfilter::SmoothBase::Mcm ? "mcm_moments" : "bilateral_step";
+    for (std::string k :
+         {std::string(step), std::string("normals_moments"), std::string("frames_moments")}) {
+      EXPECT_EQ(ran[0].count(k), 1u) << k << " not run with opencl_tiles = false";
+      EXPECT_EQ(ran[0].count(k + "_tiles"), 0u) << k << "_tiles run with opencl_tiles = false";
+      EXPECT_EQ(ran[1].count(k + "_tiles"), 1u) << k << "_tiles not run by default";
+      EXPECT_EQ(ran[1].count(k), 0u) << k << " run by default";
+    }
+    EXPECT_EQ(out[0].x, out[1].x);
+    EXPECT_EQ(out[0].y, out[1].y);
+    EXPECT_EQ(out[0].z, out[1].z);
+  }
+  simfilter::PointCloud b[2];
+  for (int tiles = 0; tiles < 2; ++tiles) {
+    simfilter::BilateralParams p;
+    p.backend = simfilter::Backend::OpenCL;
+    p.context = shared_compute_context();
+    p.opencl_tiles = tiles == 1;
+    p.iterations = 2;
+    b[tiles] = to_cloud(c);
+    simfilter::bilateral(b[tiles], p);
+  }
+  EXPECT_EQ(b[0].x, b[1].x);
+  EXPECT_EQ(b[0].y, b[1].y);
+  EXPECT_EQ(b[0].z, b[1].z);
+}
+
 // Backend::Auto (the default) runs the kernels where a device exists, and says which one.
 TEST(EndToEndContext, AutoPicksOpenCL) {
   OCL_REQUIRE_DEVICE();

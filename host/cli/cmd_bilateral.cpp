@@ -18,6 +18,7 @@ void run_bilateral(BilateralOptions& o, CliContext& ctx) {
   o.f.resolve();
   o.b.backend = o.f.params.backend;
   o.b.device = o.f.params.device;
+  o.b.opencl_tiles = o.f.params.opencl_tiles;
   o.b.threads = o.f.params.threads;
   o.b.radius = o.f.params.radius;
   o.b.neighbors = o.f.params.neighbors;

@@ -170,6 +170,13 @@ bool Context::first_launch(const Kernel& k) {
   return launched_.insert({prog, k.name()}).second;
 }
 
+std::set<std::string> Context::launched_kernels() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::set<std::string> names;
+  for (const auto& pk : launched_) names.insert(pk.second);
+  return names;
+}
+
 int Context::builds() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return builds_;

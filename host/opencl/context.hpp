@@ -69,6 +69,8 @@ class Context {
   /// True the first time it is asked about this kernel (its program and name) on this context:
   /// the launch a driver may finish compiling it in.
   bool first_launch(const Kernel& k);
+  /// Names of the kernels launched on this context so far, for tests of which ones a stage runs.
+  std::set<std::string> launched_kernels() const;
 
   template <class T>
   Buffer<T> buffer(std::size_t n, cl_mem_flags flags = CL_MEM_READ_WRITE,

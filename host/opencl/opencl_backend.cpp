@@ -722,12 +722,14 @@ bool opencl_available() {
   }
 }
 
-std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device) {
-  return make_opencl_backend(ocl::Context::create(device));
+std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device,
+                                                  const OpenCLTuning& tuning) {
+  return make_opencl_backend(ocl::Context::create(device), tuning);
 }
 
-std::unique_ptr<StageBackend> make_opencl_backend(const ComputeContext& context) {
-  return make_opencl_backend(context.cl);
+std::unique_ptr<StageBackend> make_opencl_backend(const ComputeContext& context,
+                                                  const OpenCLTuning& tuning) {
+  return make_opencl_backend(context.cl, tuning);
 }
 
 std::unique_ptr<StageBackend> make_opencl_backend(std::shared_ptr<ocl::Context> context,

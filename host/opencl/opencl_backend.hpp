@@ -49,10 +49,12 @@ std::vector<StageBatch> plan_batches(const Octree& tree, int hw, std::size_t win
 bool opencl_available();
 
 /// Backend on the device `device` selects (see ocl::select_device). Throws ComputeError.
-std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device);
+std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device,
+                                                  const OpenCLTuning& tuning = {});
 
 /// Backend on the device of a public ComputeContext (its compiled programs are reused).
-std::unique_ptr<StageBackend> make_opencl_backend(const ComputeContext& context);
+std::unique_ptr<StageBackend> make_opencl_backend(const ComputeContext& context,
+                                                  const OpenCLTuning& tuning = {});
 
 /// Backend on an existing context: its compiled programs are reused, so a caller that keeps the
 /// context across runs compiles each kernel once.

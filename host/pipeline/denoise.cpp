@@ -75,17 +75,20 @@ class Run {
 
 std::unique_ptr<StageBackend> choose_backend(Backend which, const std::string& device,
                                              const std::shared_ptr<ComputeContext>& context,
-                                             DenoiseReport& report) {
+                                             bool tiles, DenoiseReport& report) {
 #ifdef SIMFILTER_PIPELINE_OPENCL
-  if (context && which != Backend::Reference) return make_opencl_backend(*context);
-  if (which == Backend::OpenCL) return make_opencl_backend(device);
+  OpenCLTuning tuning;
+  tuning.tiles = tiles;
+  if (context && which != Backend::Reference) return make_opencl_backend(*context, tuning);
+  if (which == Backend::OpenCL) return make_opencl_backend(device, tuning);
   if (which == Backend::Auto) {
-    if (opencl_available()) return make_opencl_backend(device);
+    if (opencl_available()) return make_opencl_backend(device, tuning);
     report.notice = "no OpenCL device available: using the reference backend";
   }
 #else
   (void)device;
   (void)context;
+  (void)tiles;
   if (which == Backend::OpenCL)
     throw ComputeError("this build of simfilter has no OpenCL backend (use --backend reference)");
   if (which == Backend::Auto)
@@ -892,9 +895,9 @@ struct Setup {
 };
 
 void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& device,
-           const std::shared_ptr<ComputeContext>& context, double radius, int neighbors,
+           const std::shared_ptr<ComputeContext>& context, bool tiles, double radius, int neighbors,
            int threads, const ProgressFn& progress) {
-  s.backend = choose_backend(which, device, context, s.report);
+  s.backend = choose_backend(which, device, context, tiles, s.report);
   s.report.backend = s.backend->name();
   s.report.device = s.backend->device();
   s.report.points = cloud.size();
@@ -977,8 +980,8 @@ std::shared_ptr<ComputeContext> make_compute_context(const std::string&) {
 DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const DumpFields& dump) {
   validate(params);
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
-        params.threads, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.opencl_tiles, params.radius,
+        params.neighbors, params.threads, params.progress);
   if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   std::vector<float> inx, iny, inz;
@@ -1064,8 +1067,8 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
 DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {
   validate(params);
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
-        params.threads, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.opencl_tiles, params.radius,
+        params.neighbors, params.threads, params.progress);
   if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   const StageParams sp = run_stage_params(params, s);
@@ -1092,8 +1095,8 @@ DenoiseReport bilateral(PointCloud& cloud, const BilateralParams& params) {
   if (params.iterations < 1 || params.iterations > 1000)
     throw UsageError("iterations must be in [1, 1000]");
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
-        params.threads, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.opencl_tiles, params.radius,
+        params.neighbors, params.threads, params.progress);
   if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   StageParams sp;
@@ -1153,8 +1156,8 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
   if (!cloud.valid(index))
     throw UsageError("point " + std::to_string(index) + " has a non-finite coordinate");
   Setup s;
-  setup(s, cloud, params.backend, params.device, params.context, params.radius, params.neighbors,
-        params.threads, params.progress);
+  setup(s, cloud, params.backend, params.device, params.context, params.opencl_tiles, params.radius,
+        params.neighbors, params.threads, params.progress);
   std::vector<float> out(cloud.size(), 0.f);
   if (s.valid.index.size() < SF_MIN_BALL)
     throw UsageError("the cloud has fewer than 4 valid points: no descriptors");

@@ -234,8 +234,14 @@ struct DenoiseParams {
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
                                             ///< ignored); null = open one for this call
-  int threads = 0;                          ///< host threads, 0 = all
-  ProgressFn progress;                      ///< optional
+  bool opencl_tiles = true;  ///< OpenCL ball kernels (MCM, normals, frames, bilateral) on tiles
+                             ///< of up to 16 points of a cell per work-item, their sums on
+                             ///< vector lanes: on PoCL's CPU device those kernels 1.3-2.7x and
+                             ///< 100k-point runs 1.2x faster (bench/RESULTS_opencl.md).
+                             ///< false: one point per work-item, the same bits; measure both on
+                             ///< a GPU, whose lanes are work-items
+  int threads = 0;           ///< host threads, 0 = all
+  ProgressFn progress;       ///< optional
 };
 
 /// Parameters of the bilateral baseline (ALGORITHM.md section 7).
@@ -250,6 +256,7 @@ struct BilateralParams {
   Backend backend = Backend::Auto;                          ///< as DenoiseParams::backend
   std::string device;                                       ///< as DenoiseParams::device
   std::shared_ptr<ComputeContext> context;                  ///< as DenoiseParams::context
+  bool opencl_tiles = true;                                 ///< as DenoiseParams::opencl_tiles
   int threads = 0;                                          ///< host threads, 0 = all
   ProgressFn progress;                                      ///< optional
 };
