@@ -168,7 +168,8 @@ std::unique_ptr<StageBackend> make_reference_backend();
 // The OpenCL backend plugs in by providing host/opencl/opencl_backend.hpp, declaring in this
 // namespace:
 //   bool opencl_available();  // a usable device exists (never throws)
-//   std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device);  // ComputeError
+//   std::unique_ptr<StageBackend> make_opencl_backend(const std::string& device,
+//                                                     const OpenCLTuning& tuning);  // ComputeError
 // host/pipeline/denoise.cpp includes it when it exists (__has_include) and SIMFILTER_HAVE_OPENCL.
 
 }  // namespace simfilter::pipeline
