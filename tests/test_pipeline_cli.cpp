@@ -198,6 +198,17 @@ TEST(PipelineCli, ErrorsGiveExitCodesAndNoOutput) {
   EXPECT_EQ(simfilter_test::run_cli("similarity '" + in + "' --point 3000 -o '" + out + "'", &log),
             2)
       << log;
+  // A 0|1 switch given anything else is refused, not read as "on".
+  for (const char* sw :
+       {"--thin-walls 2", "--separate-sides yes", "--reach-isolated -1", "--opencl-tiles 2"}) {
+    EXPECT_EQ(simfilter_test::run_cli("denoise '" + in + "' -o '" + out + "' " + sw, &log), 2)
+        << sw << ": " << log;
+    EXPECT_NE(log.find(std::string(sw).substr(0, std::string(sw).find(' '))), std::string::npos)
+        << sw << ": the error names the flag: " << log;
+  }
+  EXPECT_EQ(
+      simfilter_test::run_cli("bilateral '" + in + "' -o '" + out + "' --opencl-tiles 2", &log), 2)
+      << log;
   EXPECT_FALSE(fs::exists(out));
 }
 

@@ -37,23 +37,26 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
          "estimate exceeds this x the radius (sparse, noisy clouds; not where thin walls or a "
          "collapse check chose that base; 0 = never)")
       ->capture_default_str();
-  sub->add_option("--reach-isolated", o->params.reach_isolated,
-                  "Move each isolated point (fewer than 4 in its ball, which the stages leave "
-                  "where it is) onto the plane of its 16 nearest filtered points when that "
-                  "plane lies within 2 radii and 8 x the noise estimate; 0 = leave them")
+  zero_or_one(
+      sub->add_option("--reach-isolated", o->params.reach_isolated,
+                      "Move each isolated point (fewer than 4 in its ball, which the stages leave "
+                      "where it is) onto the plane of its 16 nearest filtered points when that "
+                      "plane lies within 2 radii and 8 x the noise estimate; 0 = leave them"))
       ->capture_default_str();
-  sub->add_option("--thin-walls", o->params.thin_walls,
-                  "Look for walls thinner than the ball (over 10 % of the balls hold two "
-                  "separated sheets); where found, --base auto is bilateral, and the bilateral "
-                  "base's automatic width stays under a third of the sheets' gap; 0 = do not "
-                  "look")
+  zero_or_one(
+      sub->add_option("--thin-walls", o->params.thin_walls,
+                      "Look for walls thinner than the ball (over 10 % of the balls hold two "
+                      "separated sheets); where found, --base auto is bilateral, and the bilateral "
+                      "base's automatic width stays under a third of the sheets' gap; 0 = do not "
+                      "look"))
       ->capture_default_str();
-  sub->add_option("--separate-sides", o->params.separate_sides,
-                  "With input normals (nx, ny, nz) orienting the normals: the bilateral base "
-                  "leaves out the neighbours whose input normal points against the point's "
-                  "own, so both sides of a part thinner than the ball stay apart (not for a "
-                  "point whose normal disagrees with most of its ball, nor when the normals' "
-                  "signs look random); 0 = off")
+  zero_or_one(
+      sub->add_option("--separate-sides", o->params.separate_sides,
+                      "With input normals (nx, ny, nz) orienting the normals: the bilateral base "
+                      "leaves out the neighbours whose input normal points against the point's "
+                      "own, so both sides of a part thinner than the ball stay apart (not for a "
+                      "point whose normal disagrees with most of its ball, nor when the normals' "
+                      "signs look random); 0 = off"))
       ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "

@@ -82,6 +82,10 @@ void FilterOptions::resolve() {
   }
 }
 
+CLI::Option* zero_or_one(CLI::Option* opt) {
+  return opt->check(CLI::IsMember({"0", "1"}));
+}
+
 void add_common_options(CLI::App* sub, FilterOptions& o) {
   sub->add_option("input", o.input, "Input cloud (PLY, XYZ, PCD, LAS, OFF)")->required();
   sub->add_option("-o,--output", o.output,
@@ -95,11 +99,12 @@ void add_common_options(CLI::App* sub, FilterOptions& o) {
       ->check(CLI::IsMember({"reference", "opencl", "auto"}));
   sub->add_option("--device", o.params.device,
                   "OpenCL device selector (default: first GPU, else first device)");
-  sub->add_option("--opencl-tiles", o.params.opencl_tiles,
-                  "OpenCL ball kernels on tiles of up to 16 points of a cell per work-item, "
-                  "their sums on vector lanes (on PoCL's CPU device, 100k-point runs 1.2x "
-                  "faster); 0 = one point per work-item, the same output bit for bit (worth "
-                  "measuring on a GPU)")
+  zero_or_one(
+      sub->add_option("--opencl-tiles", o.params.opencl_tiles,
+                      "OpenCL ball kernels on tiles of up to 16 points of a cell per work-item, "
+                      "their sums on vector lanes (on PoCL's CPU device, 100k-point runs 1.2x "
+                      "faster); 0 = one point per work-item, the same output bit for bit (worth "
+                      "measuring on a GPU)"))
       ->capture_default_str();
   sub->add_option("--threads", o.params.threads, "Host threads (0 = all)")->capture_default_str();
   sub->add_option("--radius", o.params.radius,
