@@ -209,6 +209,13 @@ TEST(PipelineCli, ErrorsGiveExitCodesAndNoOutput) {
   EXPECT_EQ(
       simfilter_test::run_cli("bilateral '" + in + "' -o '" + out + "' --opencl-tiles 2", &log), 2)
       << log;
+  for (const char* cmd : {"denoise", "smooth", "bilateral"}) {
+    EXPECT_EQ(simfilter_test::run_cli(
+                  std::string(cmd) + " '" + in + "' -o '" + out + "' --threads -3", &log),
+              2)
+        << cmd << ": " << log;
+    EXPECT_NE(log.find("threads must be >= 0"), std::string::npos) << cmd << ": " << log;
+  }
   EXPECT_FALSE(fs::exists(out));
 }
 

@@ -897,6 +897,7 @@ struct Setup {
 void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& device,
            const std::shared_ptr<ComputeContext>& context, bool tiles, double radius, int neighbors,
            int threads, const ProgressFn& progress) {
+  if (threads < 0) throw UsageError("threads must be >= 0 (0 = all)");
   s.backend = choose_backend(which, device, context, tiles, s.report);
   s.report.backend = s.backend->name();
   s.report.device = s.backend->device();
