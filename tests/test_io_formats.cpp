@@ -340,6 +340,32 @@ TEST(Safety, NoOutputLeftOnErrorAndInputProtected) {
   EXPECT_EQ(read_cloud(in).size(), r.size());
 }
 
+// An encoding the target format does not have is refused before anything is written, instead
+// of being ignored; "ascii" names the only encoding of the text formats.
+TEST(Safety, EncodingTheTargetLacksIsRefused) {
+  const std::string dir = simfilter_test::temp_dir();
+  const PointCloud c = geo_cloud();
+  WriteOptions wo;
+  for (const char* name : {"t.xyz", "t.off", "t.las"}) {
+    SCOPED_TRACE(name);
+    const std::string out = (fs::path(dir) / name).string();
+    wo.encoding = "binary";
+    EXPECT_THROW(write_cloud(out, c, wo), UsageError);
+    wo.encoding = "ascii";
+    if (std::string(name) == "t.las") {
+      EXPECT_THROW(write_cloud(out, c, wo), UsageError);
+    } else {
+      write_cloud(out, c, wo);
+      EXPECT_EQ(read_cloud(out).size(), c.size());
+      fs::remove(out);
+    }
+    EXPECT_FALSE(fs::exists(out));
+  }
+  std::size_t files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file() ? 1 : 0;
+  EXPECT_EQ(files, 0u) << "a refused write leaves no file";
+}
+
 TEST(Convert, ReportsWhatTheTargetDrops) {
   const std::string p = tmp("e.ply");
   spit(p,

@@ -86,7 +86,8 @@ void register_convert(CLI::App& app, CliContext& ctx) {
   sub->add_option(
       "--encoding", o->encoding,
       "Output encoding: PLY ascii | binary_little_endian | binary_big_endian; PCD ascii | "
-      "binary | binary_compressed (default: the input's if same format, else binary)");
+      "binary | binary_compressed; XYZ and OFF ascii only; LAS none (default: the input's if "
+      "same format, else binary)");
   sub->add_flag("--in-place", o->in_place, "Allow the output to be the input file");
   sub->footer(exit_code_help());
   sub->callback([o, &ctx] { run_convert(*o, ctx); });

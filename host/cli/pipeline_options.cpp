@@ -115,7 +115,8 @@ void add_common_options(CLI::App* sub, FilterOptions& o) {
       ->capture_default_str();
   sub->add_option("--encoding", o.encoding,
                   "Output encoding (PLY ascii | binary_little_endian | binary_big_endian; PCD "
-                  "ascii | binary | binary_compressed; default: the input's if same format)");
+                  "ascii | binary | binary_compressed; XYZ and OFF ascii only; LAS none; "
+                  "default: the input's if same format)");
 }
 
 void add_mcm_options(CLI::App* sub, FilterOptions& o) {

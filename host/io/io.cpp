@@ -131,6 +131,15 @@ WriteReport write_cloud(const std::string& path, const PointCloud& cloud,
                        " values for " + std::to_string(n) + " points");
   // The encoding names belong to the cloud's own format; elsewhere use the target's default.
   std::string enc = opts.encoding;
+  // XYZ and OFF are text only and LAS has no encodings to pick: a name given for them would be
+  // ignored, so it is refused before anything is written.
+  if (!enc.empty() && (fmt == Format::Xyz || fmt == Format::Off || fmt == Format::Las) &&
+      !(enc == "ascii" && fmt != Format::Las))
+    throw UsageError(path + ": encoding '" + enc + "' does not apply to " + format_name(fmt) +
+                     " output (" +
+                     (fmt == Format::Las ? "it has no encodings; leave the encoding empty"
+                                         : "it is text; leave the encoding empty or 'ascii'") +
+                     ")");
   WriteReport rep;
   switch (fmt) {
     case Format::Ply:

@@ -14,6 +14,8 @@ struct ReadOptions {
 struct WriteOptions {
   Format format = Format::Unknown;  ///< Unknown: choose from the file extension
   std::string encoding;             ///< empty: the cloud's own encoding if same format, else binary
+                                    ///< (PLY, PCD); XYZ and OFF take only "ascii", LAS none
+                                    ///< (another name: UsageError, nothing written)
   bool in_place = false;            ///< allow the output path to be the input file
   std::string input_path;           ///< the file the cloud came from, to refuse overwriting it
 };
