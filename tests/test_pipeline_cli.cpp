@@ -198,6 +198,10 @@ TEST(PipelineCli, ErrorsGiveExitCodesAndNoOutput) {
   EXPECT_EQ(simfilter_test::run_cli("similarity '" + in + "' --point 3000 -o '" + out + "'", &log),
             2)
       << log;
+  // A negative index is refused as such (CLI11 would wrap it into the largest index).
+  EXPECT_EQ(simfilter_test::run_cli("similarity '" + in + "' --point -1 -o '" + out + "'", &log), 2)
+      << log;
+  EXPECT_NE(log.find("not -1"), std::string::npos) << log;
   // A 0|1 switch given anything else is refused, not read as "on".
   for (const char* sw :
        {"--thin-walls 2", "--separate-sides yes", "--reach-isolated -1", "--opencl-tiles 2"}) {
