@@ -64,6 +64,11 @@ TEST(Cli, InfoTextAndJson) {
   EXPECT_NE(text.find("\"bbox_min\":[0,0,0]"), std::string::npos) << text;
   EXPECT_NE(text.find("\"bbox_max\":[1,1,0]"), std::string::npos) << text;
   EXPECT_NE(text.find("{\"name\":\"red\",\"type\":\"uint8\"}"), std::string::npos) << text;
+  // No sample gives no spacing (it read NaN): refused, as a negative count is.
+  for (const char* n : {"0", "-5"}) {
+    EXPECT_EQ(run_cli("info --sample " + std::string(n) + " " + q(in), &text), 2) << text;
+    EXPECT_NE(text.find("must be >= 1, not " + std::string(n)), std::string::npos) << text;
+  }
   // Errors under --json also give a JSON object on stdout.
   ASSERT_EQ(run_cli("--json info " + q(dir + "/missing.ply"), &text), 3);
   EXPECT_NE(text.find("\"exit_code\":3"), std::string::npos) << text;

@@ -17,6 +17,22 @@ const char* exit_code_help() {
          "malformed or unwritable file), 4 compute or device error.";
 }
 
+CLI::Option* zero_or_one(CLI::Option* opt) {
+  return opt->check(CLI::IsMember({"0", "1"}));
+}
+
+CLI::Option* at_least(CLI::Option* opt, long long min) {
+  return opt->check(CLI::Validator(
+      [min](std::string& v) {
+        long long x = 0;
+        const auto r = std::from_chars(v.data(), v.data() + v.size(), x);
+        // Not an integer: the option's own conversion reports it.
+        if (r.ec != std::errc() || r.ptr != v.data() + v.size()) return std::string();
+        return x < min ? "must be >= " + std::to_string(min) + ", not " + v : std::string();
+      },
+      ">= " + std::to_string(min)));
+}
+
 void CliContext::info(const std::string& msg) const {
   if (!quiet) std::fprintf(stderr, "%s\n", msg.c_str());
 }

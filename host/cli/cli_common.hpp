@@ -14,7 +14,8 @@
 
 namespace CLI {
 class App;
-}
+class Option;
+}  // namespace CLI
 
 namespace simfilter::cli {
 
@@ -28,6 +29,12 @@ enum ExitCode : int {
 
 /// Footer of `simfilter --help` listing the exit codes.
 const char* exit_code_help();
+
+/// A 0|1 switch: anything else (CLI11 would read "2" or "yes" as true) is a usage error.
+CLI::Option* zero_or_one(CLI::Option* opt);
+/// An integer option of at least `min`: "-1" is refused as such (CLI11 would wrap it into an
+/// unsigned field's largest value).
+CLI::Option* at_least(CLI::Option* opt, long long min);
 
 /// Global flags and the outcome of the subcommand that ran.
 struct CliContext {

@@ -256,7 +256,7 @@ void register_info(CLI::App& app, CliContext& ctx) {
   sub->add_option("input", o->input, "Input file")->required();
   sub->add_option("--format", o->format,
                   "Input format when the extension does not say (ply, xyz, pcd, las, off)");
-  sub->add_option("--sample", o->sample, "Points sampled for the spacing estimate")
+  at_least(sub->add_option("--sample", o->sample, "Points sampled for the spacing estimate"), 1)
       ->capture_default_str();
   sub->footer(exit_code_help());
   sub->callback([o, &ctx] {

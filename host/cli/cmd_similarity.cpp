@@ -55,14 +55,8 @@ void register_similarity(CLI::App& app, CliContext& ctx) {
       "as a `similarity` float property and red (similar) to blue uchar colours (paper Fig. 6)");
   auto o = std::make_shared<SimilarityOptions>();
   add_common_options(sub, o->f);
-  // Checked as a number first: CLI11 would wrap "-1" into the largest index.
-  sub->add_option("--point", o->point, "Index of the reference point (0-based, file order)")
-      ->check(CLI::Validator(
-          [](std::string& v) {
-            return v.find('-') != std::string::npos ? "a point index is >= 0, not " + v
-                                                    : std::string();
-          },
-          "INDEX >= 0"))
+  at_least(
+      sub->add_option("--point", o->point, "Index of the reference point (0-based, file order)"), 0)
       ->required();
   add_descriptor_options(sub, o->f);
   sub->footer(exit_code_help());

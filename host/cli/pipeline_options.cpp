@@ -82,10 +82,6 @@ void FilterOptions::resolve() {
   }
 }
 
-CLI::Option* zero_or_one(CLI::Option* opt) {
-  return opt->check(CLI::IsMember({"0", "1"}));
-}
-
 void add_common_options(CLI::App* sub, FilterOptions& o) {
   sub->add_option("input", o.input, "Input cloud (PLY, XYZ, PCD, LAS, OFF)")->required();
   sub->add_option("-o,--output", o.output,

@@ -9,7 +9,6 @@
 
 namespace CLI {
 class App;
-class Option;
 }  // namespace CLI
 
 namespace simfilter::cli {
@@ -31,9 +30,6 @@ struct FilterOptions {
   /// Turn the string options into params fields; throws UsageError.
   void resolve();
 };
-
-/// A 0|1 switch: anything else (CLI11 would read "2" or "yes" as true) is a usage error.
-CLI::Option* zero_or_one(CLI::Option* opt);
 
 /// Input, -o, --backend, --device, --threads, --radius, --neighbors.
 void add_common_options(CLI::App* sub, FilterOptions& o);
