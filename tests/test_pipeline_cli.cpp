@@ -223,4 +223,27 @@ TEST(PipelineCli, ErrorsGiveExitCodesAndNoOutput) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+// A cloud of one point repeated has no automatic radius: the error says what to give, and with
+// a radius the filter runs and leaves the points where they are.
+TEST(PipelineCli, IdenticalPointsAskForARadius) {
+  const std::string dir = simfilter_test::temp_dir();
+  const std::string in = dir + "/same.ply", out = dir + "/out.ply";
+  write_cloud(in, make_cloud(std::vector<double>(200, 1.5), std::vector<double>(200, -2.0),
+                             std::vector<double>(200, 0.25)));
+  std::string log;
+  EXPECT_EQ(simfilter_test::run_cli("denoise '" + in + "' -o '" + out + "'", &log), 4) << log;
+  EXPECT_NE(log.find("give the radius (--radius)"), std::string::npos) << log;
+  EXPECT_FALSE(fs::exists(out));
+  ASSERT_EQ(simfilter_test::run_cli("-q denoise '" + in + "' -o '" + out + "' --radius 0.1", &log),
+            0)
+      << log;
+  const PointCloud r = read_cloud(out);
+  ASSERT_EQ(r.size(), 200u);
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    EXPECT_EQ(r.absolute(i, 0), 1.5) << i;
+    EXPECT_EQ(r.absolute(i, 1), -2.0) << i;
+    EXPECT_EQ(r.absolute(i, 2), 0.25) << i;
+  }
+}
+
 }  // namespace

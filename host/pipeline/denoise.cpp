@@ -124,7 +124,9 @@ float choose_radius(const ValidPoints& v, double radius, int neighbors, int thre
   const float r = estimate_radius(v.x.data(), v.y.data(), v.z.data(), v.x.size(), neighbors,
                                   kRadiusSample, kRadiusSeed, threads);
   if (!(r > 0.f) || !std::isfinite(r))
-    throw ComputeError("cannot estimate the radius: the points are (nearly) all identical");
+    throw ComputeError("cannot estimate the radius: the balls of " + std::to_string(neighbors) +
+                       " points have no size (the points are all or nearly all the same at "
+                       "float32 precision); give the radius (--radius)");
   return r;
 }
 
