@@ -133,12 +133,12 @@ WriteReport write_cloud(const std::string& path, const PointCloud& cloud,
   std::string enc = opts.encoding;
   // XYZ and OFF are text only and LAS has no encodings to pick: a name given for them would be
   // ignored, so it is refused before anything is written.
-  if (!enc.empty() && (fmt == Format::Xyz || fmt == Format::Off || fmt == Format::Las) &&
-      !(enc == "ascii" && fmt != Format::Las))
+  const bool text_only = fmt == Format::Xyz || fmt == Format::Off;
+  if (!enc.empty() && (fmt == Format::Las || (text_only && enc != "ascii")))
     throw UsageError(path + ": encoding '" + enc + "' does not apply to " + format_name(fmt) +
                      " output (" +
-                     (fmt == Format::Las ? "it has no encodings; leave the encoding empty"
-                                         : "it is text; leave the encoding empty or 'ascii'") +
+                     (text_only ? "it is text; leave the encoding empty or 'ascii'"
+                                : "it has no encodings; leave the encoding empty") +
                      ")");
   WriteReport rep;
   switch (fmt) {

@@ -929,6 +929,21 @@ StageParams run_stage_params(const DenoiseParams& p, Setup& s) {
   return stage_params(p, s.radius, s.diagonal);
 }
 
+// The stage parameters of a run whose normals are oriented (denoise, similarity_to): the input
+// normals read into inx, iny, inz (kept only where they orient the normals), the orientation
+// resolved, and the sides kept apart where the input normals orient them.
+StageParams oriented_stage_params(const PointCloud& cloud, const DenoiseParams& p, Setup& s,
+                                  std::vector<float>& inx, std::vector<float>& iny,
+                                  std::vector<float>& inz) {
+  const bool have_normals = input_normals(cloud, s.valid, inx, iny, inz);
+  StageParams sp = run_stage_params(p, s);
+  resolve_orientation(cloud, s.valid, p.orientation, p.viewpoint, have_normals, sp);
+  const bool input = sp.orientation == NormalOrientation::InputNormals;
+  if (!input) inx.clear(), iny.clear(), inz.clear();
+  sp.sides = p.separate_sides && input;
+  return sp;
+}
+
 // End of a run: the last stage at 100% (a last chance to cancel), total time.
 void finish(Setup& s, const ProgressFn& progress, const char* last_stage) {
   if (progress && !progress(last_stage, 1.0)) throw Cancelled();
@@ -988,11 +1003,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   if (too_few_to_fit(s, params.progress)) return s.report;
   Run run(params.progress, s.report);
   std::vector<float> inx, iny, inz;
-  const bool have_normals = input_normals(cloud, s.valid, inx, iny, inz);
-  StageParams sp = run_stage_params(params, s);
-  resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
-  if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
-  sp.sides = params.separate_sides && sp.orientation == NormalOrientation::InputNormals;
+  StageParams sp = oriented_stage_params(cloud, params, s, inx, iny, inz);
 
   // The positions of each pass in valid order; the valid points' own copy is not needed past
   // the orientation, and x, y, z are freed while a pass runs (its buffers hold them).
@@ -1166,11 +1177,7 @@ std::vector<float> similarity_to(const PointCloud& cloud, std::size_t index,
     throw UsageError("the cloud has fewer than 4 valid points: no descriptors");
   Run run(params.progress, s.report);
   std::vector<float> inx, iny, inz;
-  const bool have_normals = input_normals(cloud, s.valid, inx, iny, inz);
-  StageParams sp = run_stage_params(params, s);
-  resolve_orientation(cloud, s.valid, params.orientation, params.viewpoint, have_normals, sp);
-  if (sp.orientation != NormalOrientation::InputNormals) inx.clear(), iny.clear(), inz.clear();
-  sp.sides = params.separate_sides && sp.orientation == NormalOrientation::InputNormals;
+  StageParams sp = oriented_stage_params(cloud, params, s, inx, iny, inz);
   Octree tree;
   Buffers b;
   load_positions(b, s.valid.x, s.valid.y, s.valid.z, inx, iny, inz);
