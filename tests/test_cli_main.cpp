@@ -69,6 +69,30 @@ TEST(Cli, InfoTextAndJson) {
     EXPECT_EQ(run_cli("info --sample " + std::string(n) + " " + q(in), &text), 2) << text;
     EXPECT_NE(text.find("must be >= 1, not " + std::string(n)), std::string::npos) << text;
   }
+  // One point stored twice has no spacing and no scale: they read "undefined" (null in JSON),
+  // not NaN or a zero radius, and the readings over balls are not made up.
+  const std::string twice = (fs::path(dir) / "twice.xyz").string();
+  std::ofstream(twice) << "1 2 3\n1 2 3\n";
+  ASSERT_EQ(run_cli("info " + q(twice), &text), 0) << text;
+  EXPECT_EQ(text.find("nan"), std::string::npos) << text;
+  EXPECT_NE(text.find("radius (k = 30, estimated)"), std::string::npos) << text;
+  EXPECT_NE(text.find("undefined (fewer than two distinct points)"), std::string::npos) << text;
+  ASSERT_EQ(run_cli("--json info " + q(twice), &text), 0) << text;
+  for (const char* key : {"spacing_mean", "spacing_median", "radius_k30", "noise", "thin_walls",
+                          "wall_gap", "feature_share"})
+    EXPECT_NE(text.find("\"" + std::string(key) + "\":null"), std::string::npos) << key << text;
+  EXPECT_NE(text.find("\"points\":2"), std::string::npos) << text;
+  // Only invalid points: no bounding box either (it read inf / -inf).
+  std::ofstream(twice) << "nan 0 0\n";
+  ASSERT_EQ(run_cli("info " + q(twice), &text), 0) << text;
+  EXPECT_EQ(text.find("-inf"), std::string::npos) << text;
+  EXPECT_NE(text.find("undefined (no valid points)"), std::string::npos) << text;
+  ASSERT_EQ(run_cli("--json info " + q(twice), &text), 0) << text;
+  EXPECT_NE(text.find("\"bbox_min\":null"), std::string::npos) << text;
+  // Two distinct points have a spacing: the distance between them.
+  std::ofstream(twice) << "1 2 3\n1 2 5\n";
+  ASSERT_EQ(run_cli("--json info " + q(twice), &text), 0) << text;
+  EXPECT_NE(text.find("\"spacing_mean\":2,"), std::string::npos) << text;
   // Errors under --json also give a JSON object on stdout.
   ASSERT_EQ(run_cli("--json info " + q(dir + "/missing.ply"), &text), 3);
   EXPECT_NE(text.find("\"exit_code\":3"), std::string::npos) << text;

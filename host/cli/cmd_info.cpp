@@ -215,33 +215,50 @@ Summary info_summary(const std::string& path, const PointCloud& c, std::size_t s
     return j.str();
   };
   const double ext[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
-  s.add_raw("bbox_min", "bbox min", vec(lo), jvec(lo));
-  s.add_raw("bbox_max", "bbox max", vec(hi), jvec(hi));
-  s.add_raw("bbox_size", "bbox size", vec(ext), jvec(ext));
+  if (bad < c.size()) {
+    s.add_raw("bbox_min", "bbox min", vec(lo), jvec(lo));
+    s.add_raw("bbox_max", "bbox max", vec(hi), jvec(hi));
+    s.add_raw("bbox_size", "bbox size", vec(ext), jvec(ext));
+  } else {  // every point NaN/inf: no box (it would read inf / -inf)
+    for (const char* k : {"bbox_min", "bbox_max", "bbox_size"})
+      s.add_raw(k, std::string(k).replace(4, 1, " "), "undefined (no valid points)", "null");
+  }
   s.add_raw("origin", "origin (float32 positions relative to)", vec(c.origin.data()),
             jvec(c.origin.data()));
   const auto sp = spacing_estimate(c, sample);
-  s.add("spacing_mean", "spacing (mean nearest-neighbour, sampled)", sp.first, "units");
-  s.add("spacing_median", "spacing (median nearest-neighbour, sampled)", sp.second, "units");
   // The automatic scale (k = 30, the filter's default) and the octree built for it.
   const float r30 = estimate_radius(c.x.data(), c.y.data(), c.z.data(), c.size(), 30);
   Octree oct;
   oct.build(c.x.data(), c.y.data(), c.z.data(), c.size(), r30);
   std::uint32_t largest = 0;
   for (const std::uint32_t n : oct.cell_count()) largest = std::max(largest, n);
-  s.add("radius_k30", "radius (k = 30, estimated)", static_cast<double>(r30), "units");
+  // Under two distinct points (at float32 precision) no distance sets a scale: the spacing,
+  // radius and the readings over balls are undefined (null in JSON), not NaN or 0.
+  const bool scaled = std::isfinite(sp.first) && r30 > 0.0f;
+  const std::string undefined = "undefined (fewer than two distinct points)";
+  auto add_scaled = [&](const std::string& key, const std::string& label, double v,
+                        const std::string& unit) {
+    if (scaled)
+      s.add(key, label, v, unit);
+    else
+      s.add_raw(key, label, undefined, "null");
+  };
+  add_scaled("spacing_mean", "spacing (mean nearest-neighbour, sampled)", sp.first, "units");
+  add_scaled("spacing_median", "spacing (median nearest-neighbour, sampled)", sp.second, "units");
+  add_scaled("radius_k30", "radius (k = 30, estimated)", static_cast<double>(r30), "units");
   s.add("octree_level", "octree level", static_cast<std::uint64_t>(oct.grid().level));
   s.add("octree_cells", "octree cells (non-empty)", static_cast<std::uint64_t>(oct.num_cells()));
   s.add("octree_largest_cell", "octree largest cell (points)", static_cast<std::uint64_t>(largest));
   // What `denoise --base-sigma-n` would be a multiple of (the automatic width: 2.25 x).
-  s.add("noise", "noise (estimated, quadric fits)", estimate_noise(oct, r30), "units");
+  add_scaled("noise", "noise (estimated, quadric fits)", scaled ? estimate_noise(oct, r30) : 0.0,
+             "units");
   // Walls thinner than the ball at k = 30: denoise takes the bilateral base over 0.1.
-  const ThinWalls walls = detect_thin_walls(oct, r30);
-  s.add("thin_walls", "balls holding two sheets (k = 30)", walls.fraction, "(share)");
-  s.add("wall_gap", "their median gap", walls.gap, "units");
+  const ThinWalls walls = scaled ? detect_thin_walls(oct, r30) : ThinWalls{};
+  add_scaled("thin_walls", "balls holding two sheets (k = 30)", walls.fraction, "(share)");
+  add_scaled("wall_gap", "their median gap", walls.gap, "units");
   // Under 0.005 denoise widens its similarity width (--featureless-sigma-scale).
-  s.add("feature_share", "balls of 3 radii misfitting a quadric (k = 30)", feature_share(oct, r30),
-        "(share)");
+  add_scaled("feature_share", "balls of 3 radii misfitting a quadric (k = 30)",
+             scaled ? feature_share(oct, r30) : 0.0, "(share)");
   add_extras(s, c);
   if (!c.meta.comments.empty())
     s.add("comments", "comments", static_cast<std::uint64_t>(c.meta.comments.size()));
