@@ -225,6 +225,54 @@ TEST(PipelineCli, ErrorsGiveExitCodesAndNoOutput) {
 
 // A cloud of one point repeated has no automatic radius: the error says what to give, and with
 // a radius the filter runs and leaves the points where they are.
+TEST(PipelineCli, WarnsWhenTheRadiusLeavesManyPointsUnchanged) {
+  // A dense patch (60 x 60 at spacing 0.01) sets the automatic radius; 600 points at spacing 1
+  // beside it then hold only themselves in their balls and keep their positions: 600 of 4,200
+  // (14.3 %) is over the 10 % that warns. The dense patch alone gives no warning.
+  const std::string dir = simfilter_test::temp_dir();
+  std::vector<double> x, y, z;
+  std::mt19937 rng(20261222);
+  std::normal_distribution<double> noise(0.0, 0.001);
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 60; ++j) {
+      x.push_back(0.01 * i);
+      y.push_back(0.01 * j);
+      z.push_back(noise(rng));
+    }
+  const std::string dense = dir + "/dense.ply", mixed = dir + "/mixed.ply", out = dir + "/o.ply";
+  write_cloud(dense, make_cloud(x, y, z));
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 20; ++j) {
+      x.push_back(10.0 + i);
+      y.push_back(j);
+      z.push_back(noise(rng));
+    }
+  write_cloud(mixed, make_cloud(x, y, z));
+  std::string log;
+  for (const char* backend : {"reference", "opencl"}) {
+    const std::string b = std::string(" --backend ") + backend;
+    ASSERT_EQ(simfilter_test::run_cli("-q denoise '" + dense + "' -o '" + out + "'" + b, &log), 0)
+        << log;
+    EXPECT_EQ(log.find("warning"), std::string::npos) << log;
+    ASSERT_EQ(simfilter_test::run_cli("-q denoise '" + mixed + "' -o '" + out + "'" + b, &log), 0)
+        << log;
+    EXPECT_NE(log.find("warning: 14.3 % of the valid points (600 of 4200) have fewer than 4"),
+              std::string::npos)
+        << log;
+    EXPECT_NE(log.find("A larger --radius"), std::string::npos) << log;
+    // The same for the filters without the isolated points' step.
+    ASSERT_EQ(simfilter_test::run_cli("-q bilateral '" + mixed + "' -o '" + out + "'" + b, &log), 0)
+        << log;
+    EXPECT_NE(log.find("(600 of 4200)"), std::string::npos) << log;
+    // A radius that reaches the sparse points leaves none of them alone: no warning.
+    ASSERT_EQ(simfilter_test::run_cli(
+                  "-q bilateral '" + mixed + "' -o '" + out + "' --radius 2.5" + b, &log),
+              0)
+        << log;
+    EXPECT_EQ(log.find("warning"), std::string::npos) << log;
+  }
+}
+
 TEST(PipelineCli, IdenticalPointsAskForARadius) {
   const std::string dir = simfilter_test::temp_dir();
   const std::string in = dir + "/same.ply", out = dir + "/out.ply";

@@ -265,6 +265,25 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
                     st.seconds);
       ctx.info(line);
     }
+  // Points whose ball holds fewer than 4 points keep their input position (denoise moves some
+  // onto their neighbours' plane). One radius cannot suit a cloud whose density varies many
+  // times over (a rotating scanner's rings, a depth camera's far field); say so rather than
+  // return a mostly unfiltered cloud in silence. Bench scans leave at most 5.7 % unchanged
+  // (the RGB-D milk frame), an indoor ring scan 78 %.
+  constexpr double kUnchangedWarnShare = 0.10;
+  const std::size_t valid = rep.points - std::min(rep.points, rep.invalid);
+  const std::size_t left =
+      rep.isolated - std::min(rep.isolated, command == "denoise" ? rep.reached : 0);
+  if (valid > 0 && left > kUnchangedWarnShare * valid) {
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "%.1f %% of the valid points (%zu of %zu) have fewer than 4 points within the "
+                  "radius (%.6g) and were left where they were: the density varies more than one "
+                  "radius suits. A larger --radius (or --neighbors, the average ball's count) "
+                  "reaches more of them, at more cost where the cloud is dense.",
+                  100.0 * left / valid, left, valid, rep.radius);
+    ctx.warn(line);
+  }
   Summary s = extra;
   s.add("command", "command", command);
   s.add("backend", "backend", rep.backend);
