@@ -199,6 +199,52 @@ TEST(Off, FacesKeptAndCarriedToPly) {
   EXPECT_EQ(ex3->face_start, ex->face_start);
 }
 
+TEST(Off, NormalsColoursAndExtraColumnsPassThrough) {
+  // COFF with alpha and a face: OFF -> OFF keeps every value, the keyword and the face.
+  const std::string p = tmp("c.off"), q = tmp("c2.off");
+  spit(p, "COFF\n3 1 0\n0 0 0 255 0 0 128\n1 0 0 0 255 0 255\n0 1 0.5 0 0 255 7\n3 0 1 2\n");
+  const PointCloud c = read_cloud(p);
+  const WriteReport same = write_cloud(q, c);
+  EXPECT_TRUE(same.dropped.empty()) << same.dropped.front();
+  EXPECT_EQ(slurp(q), slurp(p));
+  // NCOFF -> PLY -> OFF: the normals and colours come back, in Geomview's order (normal first).
+  const std::string nc = tmp("nc.off"), ply = tmp("nc.ply"), back = tmp("nc2.off");
+  spit(nc, "NCOFF\n2 0 0\n0 0 0 0 0 1 1 0.5 0\n1 0 0 0 1 0 0.25 0 1\n");
+  write_cloud(ply, read_cloud(nc));
+  const WriteReport via_ply = write_cloud(back, read_cloud(ply));
+  EXPECT_TRUE(via_ply.dropped.empty()) << via_ply.dropped.front();
+  EXPECT_EQ(slurp(back), "CNOFF\n2 0 0\n0 0 0 0 0 1 1 0.5 0\n1 0 0 0 1 0 0.25 0 1\n");
+  // A PLY's float normals, uchar colours and another attribute: OFF takes the first two and
+  // names the third as dropped. The values read back exactly: OFF reads float64, and a float32
+  // is written as its shortest text, which reads back as the same float32.
+  const std::string pp = tmp("a.ply"), po = tmp("a.off");
+  spit(pp,
+       "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty "
+       "float z\nproperty float nx\nproperty float ny\nproperty float nz\nproperty uchar "
+       "red\nproperty uchar green\nproperty uchar blue\nproperty ushort intensity\nend_header\n"
+       "0 0 0 0.1 0.2 0.97 10 20 30 500\n1 2 3 -1 0 0 255 0 1 7\n");
+  const PointCloud a = read_cloud(pp);
+  const WriteReport to_off = write_cloud(po, a);
+  ASSERT_EQ(to_off.dropped.size(), 1u);
+  EXPECT_NE(to_off.dropped[0].find("(intensity)"), std::string::npos) << to_off.dropped[0];
+  const PointCloud r = read_cloud(po);
+  for (const char* nm : {"nx", "ny", "nz", "red", "green", "blue"}) {
+    const Attribute* w = a.find(nm);
+    const Attribute* got = r.find(nm);
+    ASSERT_NE(got, nullptr) << nm;
+    for (std::size_t i = 0; i < 2; ++i)
+      EXPECT_EQ(static_cast<float>(got->get(i)), static_cast<float>(w->get(i))) << nm << i;
+  }
+  EXPECT_EQ(r.find("intensity"), nullptr);
+  // Plain OFF with a column it cannot name (read as col3) keeps it when written as OFF.
+  const std::string x = tmp("x.off"), x2 = tmp("x2.off");
+  spit(x, "OFF\n2 0 0\n0 0 0 4.5\n1 1 1 -2\n");
+  const PointCloud xc = read_cloud(x);
+  ASSERT_NE(xc.find("col3"), nullptr);
+  write_cloud(x2, xc);
+  EXPECT_EQ(slurp(x2), slurp(x));
+}
+
 TEST(Pcd, EveryEncodingKeepsOrganizedNaNAndFieldLayout) {
   const std::string p = tmp("o.pcd");
   spit(p,

@@ -156,22 +156,54 @@ void write_off(const std::string& path, const PointCloud& c, WriteReport& rep) {
     }
   }
   if (start.size() <= 1 || !ex) report_foreign_extras(c, Format::Off, rep);
-  if (!c.attributes.empty()) {
-    std::string names;
-    for (const auto& a : c.attributes) names += (names.empty() ? "" : ", ") + a.name;
-    rep.dropped.push_back("per-point attributes (" + names + "): OFF keeps positions only");
-  }
+  // The per-vertex values OFF can hold, in Geomview's vertex order after x y z: a normal
+  // (N), then a colour (C: red green blue, alpha if there). Columns an OFF file had that are
+  // neither (read as colK) go back after them; anything else cannot be named in OFF.
+  std::vector<const Attribute*> cols;
+  auto take = [&](std::initializer_list<const char*> names) {
+    std::vector<const Attribute*> got;
+    for (const char* nm : names) got.push_back(c.find(nm));
+    for (const Attribute* a : got)
+      if (!a) return false;
+    cols.insert(cols.end(), got.begin(), got.end());
+    return true;
+  };
+  const bool has_n = take({"nx", "ny", "nz"});
+  const bool has_c = take({"red", "green", "blue"});
+  if (has_c && c.find("alpha")) cols.push_back(c.find("alpha"));
+  if (ex)
+    for (const auto& a : c.attributes)
+      if (a.name.size() > 3 && a.name.rfind("col", 0) == 0 &&
+          a.name.find_first_not_of("0123456789", 3) == std::string::npos)
+        cols.push_back(&a);
+  std::string kw = std::string(has_c ? "C" : "") + (has_n ? "N" : "") + "OFF";
+  // The input's own spelling (NCOFF and CNOFF both occur) when it says the same.
+  if (ex && (ex->keyword.find('C') != std::string::npos) == has_c &&
+      (ex->keyword.find('N') != std::string::npos) == has_n)
+    kw = ex->keyword;
+  std::string names;
+  for (const auto& a : c.attributes)
+    if (std::find(cols.begin(), cols.end(), &a) == cols.end())
+      names += (names.empty() ? "" : ", ") + a.name;
+  if (!names.empty())
+    rep.dropped.push_back("per-point attributes (" + names +
+                          "): OFF keeps positions, normals (nx ny nz) and colours (red green "
+                          "blue alpha) only");
   std::vector<double> pos[3];
   output_coords(c, pos[0], pos[1], pos[2]);
   // Shortest double text: reads back as the same double (float text would not, as a double).
   const std::size_t nf = start.size() - 1;
   AtomicFile out(path);
-  std::string buf = "OFF\n" + std::to_string(c.size()) + " " + std::to_string(nf) + " " +
+  std::string buf = kw + "\n" + std::to_string(c.size()) + " " + std::to_string(nf) + " " +
                     std::to_string(ex ? ex->edges : 0) + "\n";
   for (std::size_t i = 0; i < c.size(); ++i) {
     for (int a = 0; a < 3; ++a) {
       if (a) buf += ' ';
       append_double(buf, pos[a][i]);
+    }
+    for (const Attribute* a : cols) {
+      buf += ' ';
+      append_scalar(buf, a->type, a->bytes.data() + i * scalar_size(a->type));
     }
     buf += '\n';
     out.flush_if_large(buf);
