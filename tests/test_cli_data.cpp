@@ -44,7 +44,7 @@ TEST_P(CliData, InfoAndConvert) {
   // describe: only read and convert them.
   const int rc =
       ext == ".normals" ? 0 : simfilter_test::run_cli("--json info" + fmt + " " + q(in), &text);
-  if (ext == ".laz" || ext == ".obj") {
+  if (ext == ".laz") {
     EXPECT_EQ(rc, 3) << text;
     EXPECT_NE(text.find("not supported"), std::string::npos) << text;
     return;

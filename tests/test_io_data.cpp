@@ -235,14 +235,15 @@ TEST(DataAll, EveryListedFileReadsOrSaysNotSupported) {
       {"pcl-data/table_scene_mug_stereo_textured.pcd", 307200},
       {"pcl-data/milk_cartoon_all_small_clorox.pcd", 307200},
       {"pcl-data/room_scan1.pcd", 112586},
-      {"punet-mc5k/casting.xyz", 5000}};
+      {"punet-mc5k/casting.xyz", 5000},
+      {"stanford-dragon/dragon_small.obj", 22998}};
   std::size_t checked = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (!e.is_regular_file()) continue;
     const std::string rel = fs::relative(e.path(), dir).string();
     const std::string ext = e.path().extension().string();
     SCOPED_TRACE(rel);
-    if (ext == ".laz" || ext == ".obj") {
+    if (ext == ".laz") {
       try {
         (void)read_cloud(e.path().string());
         ADD_FAILURE() << "expected a not-supported error";

@@ -92,7 +92,7 @@ TEST(Georeferenced, MillimetreFeaturesSurviveEveryFormat) {
   // Float32 positions relative to the bbox centre keep far better than 1e-4 here.
   for (std::size_t i = 0; i < c.size(); ++i)
     for (int a = 0; a < 3; ++a) ASSERT_NEAR(c.absolute(i, a), geo[a][i], 1e-6);
-  for (const char* name : {"g.ply", "g.xyz", "g.pcd", "g.las", "g.off", "g.csv"}) {
+  for (const char* name : {"g.ply", "g.xyz", "g.pcd", "g.las", "g.off", "g.obj", "g.csv"}) {
     SCOPED_TRACE(name);
     const std::string p = tmp(name);
     write_cloud(p, c);
@@ -110,7 +110,7 @@ TEST(Georeferenced, MillimetreFeaturesSurviveEveryFormat) {
       zhi = std::max(zhi, io::output_coord(r, i, 2));
     }
     EXPECT_NEAR(zhi - zlo, 0.002, 1e-4);
-    if (std::string(name) != "g.off") {
+    if (std::string(name) != "g.off" && std::string(name) != "g.obj") {
       const Attribute* in = r.find("intensity");
       ASSERT_NE(in, nullptr);
       for (std::size_t i = 0; i < r.size(); ++i)
@@ -243,6 +243,96 @@ TEST(Off, NormalsColoursAndExtraColumnsPassThrough) {
   ASSERT_NE(xc.find("col3"), nullptr);
   write_cloud(x2, xc);
   EXPECT_EQ(slurp(x2), slurp(x));
+}
+
+TEST(Obj, EveryLineKeptVerticesRewrittenFacesCarried) {
+  // MeshLab's layout (a "vn" before each "v"), with the lines a mesh file carries besides.
+  const std::string p = tmp("m.obj"), q = tmp("m2.obj");
+  const std::string text =
+      "# a comment\nmtllib m.mtl\no part\nvn 0 0 1\nv 0 0 0\nvn 0 0 1\nv 1 0 0  # trailing\n"
+      "vn 0 0.6 0.8\nv 0 1 0.5\nvn 1 0 0\nv 1 1 0\nvt 0 0\ng side\nusemtl red\ns off\n"
+      "f 1//1 2//2 3//3\nf -3/1 -2/1 -1/1\nl 1 4\n";
+  spit(p, text);
+  const PointCloud c = read_cloud(p);
+  ASSERT_EQ(c.size(), 4u);
+  EXPECT_EQ(c.meta.format, Format::Obj);
+  ASSERT_NE(c.find("nz"), nullptr);
+  EXPECT_EQ(c.find("nz")->get(2), 0.8);
+  EXPECT_EQ(io::output_coord(c, 2, 2), 0.5);
+  const auto* ex = dynamic_cast<const io::ObjExtras*>(c.meta.extras.get());
+  ASSERT_NE(ex, nullptr);
+  ASSERT_EQ(ex->faces(), 2u);
+  // The second face counts back from the 4 vertices read: -3 is vertex 1 (0-based).
+  const std::vector<std::int64_t> want = {0, 1, 2, 1, 2, 3};
+  EXPECT_EQ(ex->face_index, want);
+  // OBJ -> OBJ: every line back in its place; the vertex lines as the shortest text (the
+  // trailing comment on a vertex line is not kept).
+  const WriteReport same = write_cloud(q, c);
+  EXPECT_TRUE(same.dropped.empty()) << same.dropped.front();
+  std::string expect = text;
+  expect.replace(expect.find("v 1 0 0  # trailing"), 19, "v 1 0 0");
+  EXPECT_EQ(slurp(q), expect);
+  // OBJ -> PLY -> OFF -> OBJ: positions, normals and faces survive; the other lines are named.
+  const std::string ply = tmp("m.ply"), off = tmp("m.off"), back = tmp("m3.obj");
+  const WriteReport to_ply = write_cloud(ply, c);
+  std::string all;
+  for (const auto& d : to_ply.dropped) all += d + "\n";
+  EXPECT_NE(all.find("1 OBJ comment lines"), std::string::npos) << all;
+  EXPECT_NE(all.find("7 OBJ lines besides vertices and faces"), std::string::npos) << all;
+  write_cloud(off, read_cloud(ply));
+  EXPECT_EQ(slurp(off),
+            "NOFF\n4 2 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0.5 0 0.6 0.8\n"
+            "1 1 0 1 0 0\n3 0 1 2\n3 1 2 3\n");
+  write_cloud(back, read_cloud(off));
+  EXPECT_EQ(slurp(back),
+            "# OBJ written by simfilter: 4 vertices, 2 faces\nvn 0 0 1\nv 0 0 0\nvn 0 0 1\n"
+            "v 1 0 0\nvn 0 0.6 0.8\nv 0 1 0.5\nvn 1 0 0\nv 1 1 0\nf 1 2 3\nf 2 3 4\n");
+}
+
+TEST(Obj, ColoursWeightsAndSharedNormals) {
+  // "v x y z r g b" reads as a colour; a 4th value as the weight w.
+  const std::string col = tmp("c.obj"), w = tmp("w.obj"), sh = tmp("s.obj");
+  spit(col, "v 0 0 0 1 0.5 0\nv 1 0 0 0 0 1\n");
+  const PointCloud c = read_cloud(col);
+  ASSERT_NE(c.find("green"), nullptr);
+  EXPECT_EQ(c.find("green")->get(0), 0.5);
+  // Colour through PLY and back.
+  const std::string ply = tmp("c.ply"), again = tmp("c2.obj");
+  write_cloud(ply, c);
+  write_cloud(again, read_cloud(ply));
+  EXPECT_EQ(slurp(again),
+            "# OBJ written by simfilter: 2 vertices, 0 faces\nv 0 0 0 1 0.5 0\n"
+            "v 1 0 0 0 0 1\n");
+  // 8-bit channels (a PLY's uchar colour) are written on OBJ's 0..1 scale.
+  const std::string u8 = tmp("u8.ply"), u8obj = tmp("u8.obj");
+  spit(u8,
+       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty "
+       "float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
+       "1 2 3 255 0 51\n");
+  write_cloud(u8obj, read_cloud(u8));
+  EXPECT_EQ(slurp(u8obj), "# OBJ written by simfilter: 1 vertices, 0 faces\nv 1 2 3 1 0 0.2\n");
+  spit(w, "v 0 0 0 1\nv 1 0 0 0.5\n");
+  const PointCloud wc = read_cloud(w);
+  ASSERT_NE(wc.find("w"), nullptr);
+  EXPECT_EQ(wc.find("w")->get(1), 0.5);
+  // Normals shared by faces (fewer vn than v) stay text: no nx ny nz, the lines kept as they are.
+  const std::string shared = "vn 0 0 1\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//1 2//1 3//1\n";
+  spit(sh, shared);
+  const PointCloud s = read_cloud(sh);
+  EXPECT_EQ(s.find("nx"), nullptr);
+  const std::string s2 = tmp("s2.obj");
+  write_cloud(s2, s);
+  EXPECT_EQ(slurp(s2), shared);
+  // A cloud with an attribute OBJ cannot hold: named as dropped.
+  PointCloud extra = make_cloud({0.0, 1.0}, {0.0, 0.0}, {0.0, 0.0});
+  Attribute a;
+  a.name = "intensity";
+  a.type = ScalarType::UInt16;
+  a.bytes.resize(4);
+  extra.attributes.push_back(a);
+  const WriteReport r = write_cloud(tmp("e.obj"), extra);
+  ASSERT_EQ(r.dropped.size(), 1u);
+  EXPECT_NE(r.dropped[0].find("(intensity)"), std::string::npos) << r.dropped[0];
 }
 
 TEST(Pcd, EveryEncodingKeepsOrganizedNaNAndFieldLayout) {
@@ -440,7 +530,7 @@ TEST(Convert, ReportsWhatTheTargetDrops) {
 
 TEST(Empty, ZeroPointCloudRoundTripsInEveryFormat) {
   const PointCloud c = make_cloud({}, {}, {});
-  for (const char* name : {"z.ply", "z.xyz", "z.pcd", "z.las", "z.off", "z.csv"}) {
+  for (const char* name : {"z.ply", "z.xyz", "z.pcd", "z.las", "z.off", "z.obj", "z.csv"}) {
     SCOPED_TRACE(name);
     const std::string p = tmp(name);
     write_cloud(p, c);

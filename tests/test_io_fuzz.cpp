@@ -66,7 +66,8 @@ TEST(Fuzz, TruncationsAndCorruptionsNeverCrash) {
                               {"e.pcd", "binary"},
                               {"f.pcd", "binary_compressed"},
                               {"g.xyz", ""},
-                              {"h.off", ""}};
+                              {"h.off", ""},
+                              {"i.obj", ""}};
   for (const auto& v : variants) {
     SCOPED_TRACE(v.file);
     const std::string src = (fs::path(dir) / v.file).string();

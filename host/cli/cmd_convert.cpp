@@ -71,14 +71,14 @@ void run_convert(const ConvertOptions& o, CliContext& ctx) {
 void register_convert(CLI::App& app, CliContext& ctx) {
   auto* sub = app.add_subcommand(
       "convert",
-      "Convert a cloud between PLY, XYZ text, PCD, LAS and OFF, keeping every value "
+      "Convert a cloud between PLY, XYZ text, PCD, LAS, OFF and OBJ, keeping every value "
       "the target can hold (what it cannot is listed on stderr)");
   auto o = std::make_shared<ConvertOptions>();
   sub->add_option("input", o->input, "Input file")->required();
   sub->add_option("output", o->output, "Output file (written to a temporary file, then renamed)")
       ->required();
   sub->add_option("--format", o->format,
-                  "Format of both files when the extensions do not say (ply, xyz, pcd, las, off)");
+                  "Format of both files when the extensions do not say (ply, xyz, pcd, las, off, obj)");
   sub->add_option("--input-format", o->input_format,
                   "Format of the input (default: from extension)");
   sub->add_option("--output-format", o->output_format,
@@ -86,7 +86,7 @@ void register_convert(CLI::App& app, CliContext& ctx) {
   sub->add_option(
       "--encoding", o->encoding,
       "Output encoding: PLY ascii | binary_little_endian | binary_big_endian; PCD ascii | "
-      "binary | binary_compressed; XYZ and OFF ascii only; LAS none (default: the input's if "
+      "binary | binary_compressed; XYZ, OFF and OBJ ascii only; LAS none (default: the input's if "
       "same format, else binary)");
   sub->add_flag("--in-place", o->in_place, "Allow the output to be the input file");
   sub->footer(exit_code_help());

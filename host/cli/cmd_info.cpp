@@ -171,6 +171,10 @@ void add_extras(Summary& s, const PointCloud& c) {
   } else if (const auto* o = dynamic_cast<const io::OffExtras*>(e)) {
     s.add("faces", "faces",
           static_cast<std::uint64_t>(o->face_start.empty() ? 0 : o->face_start.size() - 1));
+  } else if (const auto* ob = dynamic_cast<const io::ObjExtras*>(e)) {
+    s.add("faces", "faces", static_cast<std::uint64_t>(ob->faces()));
+    s.add("vertex_normals", "vertex normals (one 'vn' per vertex)",
+          ob->vertex_normals ? "yes" : "no");
   }
 }
 
@@ -272,7 +276,7 @@ void register_info(CLI::App& app, CliContext& ctx) {
   auto o = std::make_shared<InfoOptions>();
   sub->add_option("input", o->input, "Input file")->required();
   sub->add_option("--format", o->format,
-                  "Input format when the extension does not say (ply, xyz, pcd, las, off)");
+                  "Input format when the extension does not say (ply, xyz, pcd, las, off, obj)");
   at_least(sub->add_option("--sample", o->sample, "Points sampled for the spacing estimate"), 1)
       ->capture_default_str();
   sub->footer(exit_code_help());

@@ -83,7 +83,7 @@ void FilterOptions::resolve() {
 }
 
 void add_common_options(CLI::App* sub, FilterOptions& o) {
-  sub->add_option("input", o.input, "Input cloud (PLY, XYZ, PCD, LAS, OFF)")->required();
+  sub->add_option("input", o.input, "Input cloud (PLY, XYZ, PCD, LAS, OFF, OBJ)")->required();
   sub->add_option("-o,--output", o.output,
                   "Output cloud (format from the extension; written to a temporary file, then "
                   "renamed; never the input)")
@@ -111,7 +111,7 @@ void add_common_options(CLI::App* sub, FilterOptions& o) {
       ->capture_default_str();
   sub->add_option("--encoding", o.encoding,
                   "Output encoding (PLY ascii | binary_little_endian | binary_big_endian; PCD "
-                  "ascii | binary | binary_compressed; XYZ and OFF ascii only; LAS none; "
+                  "ascii | binary | binary_compressed; XYZ, OFF and OBJ ascii only; LAS none; "
                   "default: the input's if same format)");
 }
 

@@ -65,6 +65,27 @@ struct OffExtras : FormatExtras {
 PointCloud read_off(const FileBuffer& f);
 void write_off(const std::string& path, const PointCloud& c, WriteReport& rep);
 
+// ---- OBJ -------------------------------------------------------------------------------
+struct ObjExtras : FormatExtras {
+  Format format() const override { return Format::Obj; }
+  /// Every line that is not a vertex ("v") or, when there is one per vertex, a vertex normal
+  /// ("vn"), in order, each ending in '\n': faces, groups, materials, comments.
+  std::string other;
+  /// The vertex and normal lines in file order: (offset in `other` where the line stood) << 1,
+  /// | 1 for a normal. Faces index vertices by position, so the order is what keeps them valid.
+  std::vector<std::uint64_t> slots;
+  std::size_t vertex_values = 3;  ///< numbers per "v" line (3; 4: w; 6: red green blue)
+  bool vertex_normals = false;    ///< "vn" lines, one per vertex, read as nx ny nz
+  /// The "f" lines' vertex indices, 0-based, to carry the faces to PLY and OFF: size faces + 1,
+  /// offsets into face_index (the lines themselves stay in `other`).
+  std::vector<std::uint32_t> face_start;
+  std::vector<std::int64_t> face_index;
+  std::size_t faces() const { return face_start.empty() ? 0 : face_start.size() - 1; }
+};
+
+PointCloud read_obj(const FileBuffer& f);
+void write_obj(const std::string& path, const PointCloud& c, WriteReport& rep);
+
 // ---- PCD -------------------------------------------------------------------------------
 struct PcdField {
   std::string name;
@@ -111,6 +132,12 @@ PointCloud read_las(const FileBuffer& f);
 void write_las(const std::string& path, const PointCloud& c, WriteReport& rep);
 
 // ---- shared ----------------------------------------------------------------------------
+/// The polygon faces a cloud read from a mesh carries (OFF faces, OBJ "f" lines, a PLY "face"
+/// element of one vertex-index list): start has size faces + 1, offsets into index (0-based
+/// vertex indices). False when it has none.
+bool mesh_faces(const PointCloud& c, std::vector<std::uint32_t>& start,
+                std::vector<std::int64_t>& index);
+
 /// One line for WriteReport.dropped for extras of another format that the target cannot hold.
 void report_foreign_extras(const PointCloud& c, Format target, WriteReport& rep);
 

@@ -133,28 +133,11 @@ PointCloud read_off(const FileBuffer& f) {
 
 void write_off(const std::string& path, const PointCloud& c, WriteReport& rep) {
   const auto* ex = dynamic_cast<const OffExtras*>(c.meta.extras.get());
-  // Faces: the OFF file's own, or a PLY 'face' element's vertex index lists.
+  // Faces: the OFF file's own (with any per-face text), or another mesh's (PLY, OBJ).
   std::vector<std::uint32_t> start{0};
   std::vector<std::int64_t> index;
-  const std::vector<std::string>* rest = nullptr;
-  if (ex) {
-    start = ex->face_start;
-    index = ex->face_index;
-    rest = &ex->face_rest;
-  } else if (const auto* pe = dynamic_cast<const PlyExtras*>(c.meta.extras.get())) {
-    for (const auto& e : pe->elements) {
-      if (e.name != "face" || e.props.size() != 1 || !e.props[0].is_list) continue;
-      const auto& p = e.props[0];
-      const std::uint8_t* d = e.data.data();
-      for (std::uint64_t r = 0; r < e.count; ++r) {
-        const auto m = static_cast<std::size_t>(scalar_to_double(p.count_type, d));
-        d += scalar_size(p.count_type);
-        for (std::size_t j = 0; j < m; ++j, d += scalar_size(p.type))
-          index.push_back(static_cast<std::int64_t>(scalar_to_double(p.type, d)));
-        start.push_back(static_cast<std::uint32_t>(index.size()));
-      }
-    }
-  }
+  const std::vector<std::string>* rest = ex ? &ex->face_rest : nullptr;
+  if (!mesh_faces(c, start, index)) start.assign(1, 0);
   if (start.size() <= 1 || !ex) report_foreign_extras(c, Format::Off, rep);
   // The per-vertex values OFF can hold, in Geomview's vertex order after x y z: a normal
   // (N), then a colour (C: red green blue, alpha if there). Columns an OFF file had that are

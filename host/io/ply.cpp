@@ -569,7 +569,7 @@ void write_ply(const std::string& path, const PointCloud& c, const std::string& 
       hdr += "comment " + one + "\n";
     }
 
-  // Elements: the PLY file's own list, or the vertex and OFF faces.
+  // Elements: the PLY file's own list, or the vertex and another mesh's faces (OFF, OBJ).
   std::vector<PlyElement> off_faces;
   const std::vector<PlyElement>* elems = ex ? &ex->elements : nullptr;
   std::size_t vindex = ex ? ex->vertex_index : 0;
@@ -577,33 +577,35 @@ void write_ply(const std::string& path, const PointCloud& c, const std::string& 
     PlyElement v;
     v.name = "vertex";
     off_faces.push_back(v);
-    if (const auto* oe = dynamic_cast<const OffExtras*>(c.meta.extras.get())) {
+    std::vector<std::uint32_t> fstart;
+    std::vector<std::int64_t> findex;
+    report_foreign_extras(c, Format::Ply, rep);
+    if (mesh_faces(c, fstart, findex)) {  // an OFF or OBJ mesh's faces
       PlyElement fe;
       fe.name = "face";
-      const std::size_t nf = oe->face_start.empty() ? 0 : oe->face_start.size() - 1;
+      const std::size_t nf = fstart.size() - 1;
       fe.count = nf;
       fe.props.push_back({"vertex_indices", ScalarType::Int32, true, ScalarType::UInt8});
       bool big = false;
-      for (std::size_t k = 0; k < nf; ++k)
-        big = big || oe->face_start[k + 1] - oe->face_start[k] > 255;
+      for (std::size_t k = 0; k < nf; ++k) big = big || fstart[k + 1] - fstart[k] > 255;
       if (big) fe.props[0].count_type = ScalarType::UInt32;
       for (std::size_t k = 0; k < nf; ++k) {
-        const std::uint32_t m = oe->face_start[k + 1] - oe->face_start[k];
+        const std::uint32_t m = fstart[k + 1] - fstart[k];
         std::uint8_t tmp[8];
         store_as(fe.props[0].count_type, m, tmp);
         fe.data.insert(fe.data.end(), tmp, tmp + scalar_size(fe.props[0].count_type));
-        for (std::uint32_t j = oe->face_start[k]; j < oe->face_start[k + 1]; ++j) {
-          const std::int32_t idx = static_cast<std::int32_t>(oe->face_index[j]);
+        for (std::uint32_t j = fstart[k]; j < fstart[k + 1]; ++j) {
+          const std::int32_t idx = static_cast<std::int32_t>(findex[j]);
           const auto* pb = reinterpret_cast<const std::uint8_t*>(&idx);
           fe.data.insert(fe.data.end(), pb, pb + 4);
         }
       }
       off_faces.push_back(std::move(fe));
-      bool rest = false;
-      for (const auto& r : oe->face_rest) rest = rest || !r.empty();
-      if (rest) rep.dropped.push_back("per-face colours of the OFF file");
-    } else {
-      report_foreign_extras(c, Format::Ply, rep);
+      if (const auto* oe = dynamic_cast<const OffExtras*>(c.meta.extras.get())) {
+        bool rest = false;
+        for (const auto& r : oe->face_rest) rest = rest || !r.empty();
+        if (rest) rep.dropped.push_back("per-face colours of the OFF file");
+      }
     }
     elems = &off_faces;
   }

@@ -51,7 +51,7 @@ struct Attribute {
 };
 
 /// File formats simfilter reads and writes.
-enum class Format { Unknown, Ply, Xyz, Pcd, Las, Off };
+enum class Format { Unknown, Ply, Xyz, Pcd, Las, Off, Obj };
 
 /// Format-specific content that is not per-point data (PLY elements other than the vertex,
 /// LAS header and VLRs, PCD header fields, OFF faces...). Owned by the reader that made it;

@@ -1,4 +1,4 @@
-// simfilter/io.hpp: reading and writing point clouds (PLY, XYZ text, PCD, LAS, OFF).
+// simfilter/io.hpp: reading and writing point clouds (PLY, XYZ text, PCD, LAS, OFF, OBJ).
 #pragma once
 #include <string>
 #include <vector>
@@ -14,7 +14,7 @@ struct ReadOptions {
 struct WriteOptions {
   Format format = Format::Unknown;  ///< Unknown: choose from the file extension
   std::string encoding;             ///< empty: the cloud's own encoding if same format, else binary
-                                    ///< (PLY, PCD); XYZ and OFF take only "ascii", LAS none
+                                    ///< (PLY, PCD); XYZ, OFF and OBJ take only "ascii", LAS none
                                     ///< (another name: UsageError, nothing written)
   bool in_place = false;            ///< allow the output path to be the input file
   std::string input_path;           ///< the file the cloud came from, to refuse overwriting it
@@ -26,7 +26,7 @@ struct WriteReport {
 };
 
 Format format_from_extension(const std::string& path);  ///< Unknown if not recognised
-Format format_from_name(const std::string& name);       ///< "ply", "xyz", "pcd", "las", "off"
+Format format_from_name(const std::string& name);       ///< "ply", "xyz", "pcd", "las", "off", "obj"
 const char* format_name(Format f);
 
 /// Read a file. Throws IoError naming the file, the line or byte offset, and the problem.
