@@ -159,8 +159,30 @@ def synthetic_case(shape_name, n, noise_frac, workdir, k=30):
 
 def load_real(rel):
     """x y z (+ normals) of a clean cloud in the data folder; normals from a .normals file
-    beside it (pcpnet shapes) or from columns 4-6 (PU-Net shapes)."""
+    beside it (pcpnet shapes), from columns 4-6 (PU-Net shapes) or from an OBJ's vn lines."""
     path = os.path.join(DATA, rel)
+    if path.endswith(".obj"):  # a mesh with one "vn" per "v" (MeshLab's layout): its vertices
+        v, vn = [], []
+        with open(path) as f:
+            for line in f:
+                t = line.split()
+                if t and t[0] == "v":
+                    v.append([float(x) for x in t[1:4]])
+                elif t and t[0] == "vn":
+                    vn.append([float(x) for x in t[1:4]])
+        if len(vn) != len(v):
+            raise ValueError(f"{rel}: {len(vn)} vertex normals for {len(v)} vertices")
+        v, vn = np.array(v), np.array(vn)
+        # Zero normals (the dragon has 82, vertices of degenerate faces): the PCA normal of
+        # the 16 nearest vertices, signed like the mean of their normals.
+        zero = np.linalg.norm(vn, axis=1) == 0
+        if zero.any():
+            _, nb = cKDTree(v).query(v[zero], 16)
+            for i, idx in zip(np.flatnonzero(zero), nb):
+                q = v[idx] - v[idx].mean(0)
+                n = np.linalg.eigh(q.T @ q)[1][:, 0]
+                vn[i] = n if n @ vn[idx].sum(0) >= 0 else -n
+        return v, vn
     a = np.loadtxt(path, ndmin=2)
     if a.shape[1] >= 6:
         return a[:, :3], a[:, 3:6]

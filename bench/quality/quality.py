@@ -126,6 +126,8 @@ def cmd_real(args):
     if args.punet:
         folder = os.path.join(H.DATA, "punet-mc5k")
         sets += ["punet-mc5k/" + f for f in sorted(os.listdir(folder)) if f.endswith(".xyz")]
+    if args.files:
+        sets += args.files.split(",")
     fixed = dict(parse_grid(args.set)[0])
     subs = ints(args.subsample) if args.subsample else [0]
     for rel, sub in itertools.product(sets, subs):
@@ -349,6 +351,9 @@ def main():
     p.add_argument("--noise", default="0.01,0.02,0.03", help="fractions of the bounding-sphere radius")
     p.add_argument("--pcpnet", action="store_true")
     p.add_argument("--punet", action="store_true")
+    p.add_argument("--files", default="",
+                   help="more clean shapes, comma separated, relative to the data folder (.xyz "
+                        "with normals in columns 4-6 or a .normals file; .obj with one vn per v)")
     p.add_argument("--subsample", default="",
                    help="point counts, comma separated: each shape at a fixed random subset of "
                         "that many points (0 or empty: all)")
