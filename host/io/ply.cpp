@@ -570,13 +570,13 @@ void write_ply(const std::string& path, const PointCloud& c, const std::string& 
     }
 
   // Elements: the PLY file's own list, or the vertex and another mesh's faces (OFF, OBJ).
-  std::vector<PlyElement> off_faces;
+  std::vector<PlyElement> built_elements;
   const std::vector<PlyElement>* elems = ex ? &ex->elements : nullptr;
   std::size_t vindex = ex ? ex->vertex_index : 0;
   if (!ex) {
     PlyElement v;
     v.name = "vertex";
-    off_faces.push_back(v);
+    built_elements.push_back(v);
     std::vector<std::uint32_t> fstart;
     std::vector<std::int64_t> findex;
     report_foreign_extras(c, Format::Ply, rep);
@@ -600,14 +600,14 @@ void write_ply(const std::string& path, const PointCloud& c, const std::string& 
           fe.data.insert(fe.data.end(), pb, pb + 4);
         }
       }
-      off_faces.push_back(std::move(fe));
+      built_elements.push_back(std::move(fe));
       if (const auto* oe = dynamic_cast<const OffExtras*>(c.meta.extras.get())) {
         bool rest = false;
         for (const auto& r : oe->face_rest) rest = rest || !r.empty();
         if (rest) rep.dropped.push_back("per-face colours of the OFF file");
       }
     }
-    elems = &off_faces;
+    elems = &built_elements;
   }
   for (std::size_t ei = 0; ei < elems->size(); ++ei) {
     const PlyElement& e = (*elems)[ei];
