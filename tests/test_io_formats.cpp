@@ -323,6 +323,15 @@ TEST(Obj, ColoursWeightsAndSharedNormals) {
   const std::string s2 = tmp("s2.obj");
   write_cloud(s2, s);
   EXPECT_EQ(slurp(s2), shared);
+  // As many normals as vertices, but a face corner names another normal than its vertex's:
+  // shared by index after all, so they stay text too.
+  const std::string crossed =
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 -1\nvn 1 0 0\n"
+      "f 1//2 2//2 3//3\n";
+  spit(sh, crossed);
+  EXPECT_EQ(read_cloud(sh).find("nx"), nullptr);
+  write_cloud(s2, read_cloud(sh));
+  EXPECT_EQ(slurp(s2), crossed);
   // A cloud with an attribute OBJ cannot hold: named as dropped.
   PointCloud extra = make_cloud({0.0, 1.0}, {0.0, 0.0}, {0.0, 0.0});
   Attribute a;

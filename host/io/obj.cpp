@@ -34,7 +34,10 @@ PointCloud read_obj(const FileBuffer& f) {
   if (f.size() == 0) fail(f.path, at_byte(0) + ": empty file (no vertices)");
   // First pass: how many v and vn lines. Normals are the vertices' own when there is one per
   // vertex (MeshLab writes "vn" before each "v"); otherwise faces index them and they stay text.
+  // A face corner v/vt/vn naming another normal than its vertex's means the normals are shared
+  // by index, whatever their count.
   std::size_t nv = 0, nn = 0;
+  bool other_normal = false;
   {
     LineCursor lc(b, b + f.size());
     std::string_view line;
@@ -42,9 +45,23 @@ PointCloud read_obj(const FileBuffer& f) {
       const std::string_view kw = keyword(line);
       nv += kw == "v";
       nn += kw == "vn";
+      if (kw != "f" || other_normal) continue;
+      Tokenizer tk(line.substr(0, line.find('#')));
+      std::string_view tok;
+      tk.next(tok);
+      while (tk.next(tok)) {
+        const std::size_t s1 = tok.find('/'), s2 = tok.find('/', s1 + (s1 != tok.npos));
+        std::int64_t iv = 0, in = 0;
+        if (s1 == tok.npos || s2 == tok.npos || !parse_int(tok.substr(0, s1), iv) ||
+            !parse_int(tok.substr(s2 + 1), in))
+          continue;  // no normal named, or malformed (the second pass says so)
+        const std::int64_t av = iv > 0 ? iv : static_cast<std::int64_t>(nv) + iv + 1;
+        const std::int64_t an = in > 0 ? in : static_cast<std::int64_t>(nn) + in + 1;
+        other_normal = other_normal || av != an;
+      }
     }
   }
-  const bool vertex_normals = nn > 0 && nn == nv;
+  const bool vertex_normals = nn > 0 && nn == nv && !other_normal;
   auto ex = std::make_shared<ObjExtras>();
   ex->vertex_normals = vertex_normals;
   ex->face_start.push_back(0);
