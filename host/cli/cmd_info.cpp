@@ -260,6 +260,10 @@ Summary info_summary(const std::string& path, const PointCloud& c, std::size_t s
   const ThinWalls walls = scaled ? detect_thin_walls(oct, r30) : ThinWalls{};
   add_scaled("thin_walls", "balls holding two sheets (k = 30)", walls.fraction, "(share)");
   add_scaled("wall_gap", "their median gap", walls.gap, "units");
+  // The points the filters leave where they are; when over 10 % of a run's points stay, the
+  // filters warn that one radius does not suit the cloud's density.
+  add_scaled("sparse_balls", "balls with fewer than 4 points (k = 30)",
+             scaled ? sparse_ball_share(oct, r30) : 0.0, "(share)");
   // Under 0.005 denoise widens its similarity width (--featureless-sigma-scale).
   add_scaled("feature_share", "balls of 3 radii misfitting a quadric (k = 30)",
              scaled ? feature_share(oct, r30) : 0.0, "(share)");

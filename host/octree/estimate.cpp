@@ -6,6 +6,7 @@
 #include <optional>
 #include <simfilter/octree.hpp>
 
+#include "common/sf_geom.h"
 #include "common/sf_morton.h"
 #include "sample_map.hpp"
 
@@ -244,6 +245,19 @@ float estimate_spacing(const float* x, const float* y, const float* z, std::size
     sum += std::sqrt(static_cast<double>(best));
   }
   return static_cast<float>(sum / static_cast<double>(pick.size()));
+}
+
+double sparse_ball_share(const Octree& tree, float radius, int threads) {
+  constexpr std::size_t kMaxSample = 5000;
+  if (tree.num_points() == 0 || !(radius > 0.f)) return 0.0;
+  const std::vector<int> sparse =
+      octree_detail::map_balls<int, int>(tree, radius, kMaxSample, 0, threads, kSamplesPerWorker,
+                                         [](std::size_t, const std::vector<std::uint32_t>& ball,
+                                            int&) { return ball.size() < SF_MIN_BALL ? 1 : 0; });
+  if (sparse.empty()) return 0.0;
+  std::size_t count = 0;
+  for (const int v : sparse) count += static_cast<std::size_t>(v);
+  return static_cast<double>(count) / static_cast<double>(sparse.size());
 }
 
 }  // namespace simfilter

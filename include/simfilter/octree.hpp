@@ -136,6 +136,14 @@ double estimate_noise(const Octree& tree, float radius, int threads = 0);
 /// Deterministic, whatever `threads` (0 = all hardware threads).
 double feature_share(const Octree& tree, float radius, int threads = 0);
 
+/// Points the filters leave where they are: over a fixed-stride sample of at most 5,000 of the
+/// points the tree indexes, the share whose ball of `radius` holds fewer than 4 points (itself
+/// included; denoise then moves some onto their neighbours' plane). 0.001-0.03 on the data
+/// folder's scans at k = 30 (Gaussian tails, stray returns), 0.09 on an RGB-D frame's far
+/// pixels, 0.78 on an indoor ring scan whose density varies 80 times. Deterministic, whatever
+/// `threads` (0 = all hardware threads).
+double sparse_ball_share(const Octree& tree, float radius, int threads = 0);
+
 /// What detect_thin_walls found.
 struct ThinWalls {
   double fraction = 0.0;  ///< share of the balls read whose heights split into two sheets
