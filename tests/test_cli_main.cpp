@@ -79,7 +79,7 @@ TEST(Cli, InfoTextAndJson) {
   EXPECT_NE(text.find("undefined (fewer than two distinct points)"), std::string::npos) << text;
   ASSERT_EQ(run_cli("--json info " + q(twice), &text), 0) << text;
   for (const char* key : {"spacing_mean", "spacing_median", "radius_k30", "noise", "thin_walls",
-                          "wall_gap", "feature_share"})
+                          "wall_gap", "sparse_balls", "feature_share"})
     EXPECT_NE(text.find("\"" + std::string(key) + "\":null"), std::string::npos) << key << text;
   EXPECT_NE(text.find("\"points\":2"), std::string::npos) << text;
   // Only invalid points: no bounding box either (it read inf / -inf).
