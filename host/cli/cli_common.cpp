@@ -316,7 +316,8 @@ Format parse_format_option(const std::string& name, const char* what) {
   if (name.empty()) return Format::Unknown;
   const Format f = format_from_name(name);
   if (f == Format::Unknown)
-    throw UsageError(std::string("unknown ") + what + " '" + name + "' (ply, xyz, pcd, las, off, obj)");
+    throw UsageError(std::string("unknown ") + what + " '" + name +
+                     "' (ply, xyz, pcd, las, off, obj)");
   return f;
 }
 

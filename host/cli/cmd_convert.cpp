@@ -77,8 +77,9 @@ void register_convert(CLI::App& app, CliContext& ctx) {
   sub->add_option("input", o->input, "Input file")->required();
   sub->add_option("output", o->output, "Output file (written to a temporary file, then renamed)")
       ->required();
-  sub->add_option("--format", o->format,
-                  "Format of both files when the extensions do not say (ply, xyz, pcd, las, off, obj)");
+  sub->add_option(
+      "--format", o->format,
+      "Format of both files when the extensions do not say (ply, xyz, pcd, las, off, obj)");
   sub->add_option("--input-format", o->input_format,
                   "Format of the input (default: from extension)");
   sub->add_option("--output-format", o->output_format,

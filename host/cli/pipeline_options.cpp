@@ -272,8 +272,7 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   // (the RGB-D milk frame), an indoor ring scan 78 %.
   constexpr double kUnchangedWarnShare = 0.10;
   const std::size_t valid = rep.points - std::min(rep.points, rep.invalid);
-  const std::size_t left =
-      rep.isolated - std::min(rep.isolated, command == "denoise" ? rep.reached : 0);
+  const std::size_t left = rep.isolated - std::min(rep.isolated, rep.reached);  // reached: denoise
   if (valid > 0 && left > kUnchangedWarnShare * valid) {
     char line[512];
     std::snprintf(line, sizeof line,

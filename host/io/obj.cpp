@@ -256,24 +256,23 @@ void write_obj(const std::string& path, const PointCloud& c, WriteReport& rep) {
   } else {
     std::vector<std::uint32_t> start;
     std::vector<std::int64_t> index;
-    const bool faces = mesh_faces(c, start, index);  // another mesh's (OFF, PLY)
+    mesh_faces(c, start, index);  // another mesh's (OFF, PLY); none: start is {0}
     buf = "# OBJ written by simfilter: " + std::to_string(c.size()) + " vertices, " +
-          std::to_string(faces ? start.size() - 1 : 0) + " faces\n";
+          std::to_string(start.size() - 1) + " faces\n";
     for (std::size_t i = 0; i < c.size(); ++i) {
       if (normals) normal(i);
       vertex(i);
       out.flush_if_large(buf);
     }
-    if (faces)  // 1-based
-      for (std::size_t k = 0; k + 1 < start.size(); ++k) {
-        buf += 'f';
-        for (std::uint32_t j = start[k]; j < start[k + 1]; ++j) {
-          buf += ' ';
-          append_int(buf, index[j] + 1);
-        }
-        buf += '\n';
-        out.flush_if_large(buf);
+    for (std::size_t k = 0; k + 1 < start.size(); ++k) {  // 1-based indices
+      buf += 'f';
+      for (std::uint32_t j = start[k]; j < start[k + 1]; ++j) {
+        buf += ' ';
+        append_int(buf, index[j] + 1);
       }
+      buf += '\n';
+      out.flush_if_large(buf);
+    }
   }
   out.write(buf);
   out.commit();

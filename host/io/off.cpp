@@ -134,10 +134,10 @@ PointCloud read_off(const FileBuffer& f) {
 void write_off(const std::string& path, const PointCloud& c, WriteReport& rep) {
   const auto* ex = dynamic_cast<const OffExtras*>(c.meta.extras.get());
   // Faces: the OFF file's own (with any per-face text), or another mesh's (PLY, OBJ).
-  std::vector<std::uint32_t> start{0};
+  std::vector<std::uint32_t> start;
   std::vector<std::int64_t> index;
   const std::vector<std::string>* rest = ex ? &ex->face_rest : nullptr;
-  if (!mesh_faces(c, start, index)) start.assign(1, 0);
+  mesh_faces(c, start, index);  // none: start is {0}
   if (start.size() <= 1 || !ex) report_foreign_extras(c, Format::Off, rep);
   // The per-vertex values OFF can hold, in Geomview's vertex order after x y z: a normal
   // (N), then a colour (C: red green blue, alpha if there). Columns an OFF file had that are

@@ -26,7 +26,7 @@ struct WriteReport {
 };
 
 Format format_from_extension(const std::string& path);  ///< Unknown if not recognised
-Format format_from_name(const std::string& name);       ///< "ply", "xyz", "pcd", "las", "off", "obj"
+Format format_from_name(const std::string& name);  ///< "ply", "xyz", "pcd", "las", "off", "obj"
 const char* format_name(Format f);
 
 /// Read a file. Throws IoError naming the file, the line or byte offset, and the problem.
