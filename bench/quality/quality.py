@@ -54,7 +54,7 @@ def make_cases(args):
     cases = []
     for name in args.shapes.split(","):
         for nf in floats(args.noise):
-            cases.append(H.synthetic_case(name, args.n, nf, args.work))
+            cases.append(H.synthetic_case(name, args.n, nf, args.work, k=args.k))
     return cases
 
 
@@ -117,6 +117,8 @@ def cmd_sweep(args):
             tag = "_".join(f"{k}{v}" for k, v in combo.items()) or "default"
             m, dt, cmd = H.run_simfilter(args.cli, case, args.mode, opts, tag, fmt=args.fmt)
             params = " ".join(f"{k}={v}" for k, v in combo.items())
+            if args.k != 30 and "radius" not in opts:  # the ball the radius was sized for
+                params = f"k={args.k} {params}".strip()
             record(args.exp, case, args.mode, params, m, dt, cmd)
 
 
@@ -158,8 +160,10 @@ def cmd_real(args):
                         opts["radius"] = None
                     tag = "_".join(f"{k}{v}" for k, v in combo.items()) or "default"
                     m, dt, cmd = H.run_simfilter(args.cli, case, mode, opts, tag, fmt=args.fmt)
-                    record(args.exp, case, mode, " ".join(f"{k}={v}" for k, v in combo.items()),
-                           m, dt, cmd)
+                    params = " ".join(f"{k}={v}" for k, v in combo.items())
+                    if args.k != 30 and "radius" not in opts:  # the ball the radius was sized for
+                        params = f"k={args.k} {params}".strip()
+                    record(args.exp, case, mode, params, m, dt, cmd)
 
 
 def load_rows(exp_prefix=None):
@@ -321,6 +325,8 @@ def main():
         p.add_argument("--shapes", default="cube,cylinder")
         p.add_argument("--n", type=int, default=50000)
         p.add_argument("--noise", default="0.005", help="fractions of the bbox diagonal")
+        p.add_argument("--k", type=int, default=30,
+                       help="neighbours: the radius our filters get unless radius=auto is set")
 
     def peer_opts(p):
         p.add_argument("--peer", default=os.path.join(H.REPO, "build", "bench", "quality",
