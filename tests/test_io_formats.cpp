@@ -265,13 +265,18 @@ TEST(Obj, EveryLineKeptVerticesRewrittenFacesCarried) {
   // The second face counts back from the 4 vertices read: -3 is vertex 1 (0-based).
   const std::vector<std::int64_t> want = {0, 1, 2, 1, 2, 3};
   EXPECT_EQ(ex->face_index, want);
-  // OBJ -> OBJ: every line back in its place; the vertex lines as the shortest text (the
-  // trailing comment on a vertex line is not kept).
+  // OBJ -> OBJ: every line back in its place, the vertex lines as the shortest text, and the
+  // comment after a vertex's values back after them, blanks included.
   const WriteReport same = write_cloud(q, c);
   EXPECT_TRUE(same.dropped.empty()) << same.dropped.front();
-  std::string expect = text;
-  expect.replace(expect.find("v 1 0 0  # trailing"), 19, "v 1 0 0");
-  EXPECT_EQ(slurp(q), expect);
+  EXPECT_EQ(slurp(q), text);
+  // The comment follows its vertex's new values; a normal's comment its normal's.
+  const std::string cm = tmp("cm.obj"), cm2 = tmp("cm2.obj");
+  spit(cm, "v 0.50 0 0#first\nvn 0 0 1\t# up\nv 1 2 3\nvn 0 1 0\n");
+  PointCloud moved = read_cloud(cm);
+  moved.x[0] = static_cast<float>(0.25 - moved.origin[0]);  // -0.5 from the box centre
+  write_cloud(cm2, moved);
+  EXPECT_EQ(slurp(cm2), "v 0.25 0 0#first\nvn 0 0 1\t# up\nv 1 2 3\nvn 0 1 0\n");
   // OBJ -> PLY -> OFF -> OBJ: positions, normals and faces survive; the other lines are named.
   const std::string ply = tmp("m.ply"), off = tmp("m.off"), back = tmp("m3.obj");
   const WriteReport to_ply = write_cloud(ply, c);
@@ -279,6 +284,7 @@ TEST(Obj, EveryLineKeptVerticesRewrittenFacesCarried) {
   for (const auto& d : to_ply.dropped) all += d + "\n";
   EXPECT_NE(all.find("1 OBJ comment lines"), std::string::npos) << all;
   EXPECT_NE(all.find("7 OBJ lines besides vertices and faces"), std::string::npos) << all;
+  EXPECT_NE(all.find("1 OBJ comments after vertex values"), std::string::npos) << all;
   write_cloud(off, read_cloud(ply));
   EXPECT_EQ(slurp(off),
             "NOFF\n4 2 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0.5 0 0.6 0.8\n"

@@ -74,6 +74,10 @@ struct ObjExtras : FormatExtras {
   /// The vertex and normal lines in file order: (offset in `other` where the line stood) << 1,
   /// | 1 for a normal. Faces index vertices by position, so the order is what keeps them valid.
   std::vector<std::uint64_t> slots;
+  /// Comments after a vertex or normal line's values ("v 1 2 3  # scan 4"), in slot order:
+  /// (index into slots, the text from the blanks before '#' to the line's end), written back
+  /// after the line's new values.
+  std::vector<std::pair<std::size_t, std::string>> trailing;
   std::size_t vertex_values = 3;  ///< numbers per "v" line (3; 4: w; 6: red green blue)
   bool vertex_normals = false;    ///< "vn" lines, one per vertex, read as nx ny nz
   /// The "f" lines' vertex indices, 0-based, to carry the faces to PLY and OFF: size faces + 1,

@@ -248,6 +248,9 @@ void report_foreign_extras(const PointCloud& c, Format target, WriteReport& rep)
       from = end + 1;
     }
     if (comments) rep.dropped.push_back(std::to_string(comments) + " OBJ comment lines");
+    if (!ob->trailing.empty())
+      rep.dropped.push_back(std::to_string(ob->trailing.size()) +
+                            " OBJ comments after vertex values");
     if (lines)
       rep.dropped.push_back(std::to_string(lines) +
                             " OBJ lines besides vertices and faces (texture coordinates, shared "

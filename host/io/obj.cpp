@@ -111,7 +111,12 @@ PointCloud read_obj(const FileBuffer& f) {
       continue;
     }
     ex->slots.push_back((static_cast<std::uint64_t>(ex->other.size()) << 1) | (is_vn ? 1u : 0u));
-    const std::size_t hash = line.find('#');  // a comment after the values
+    const std::size_t hash = line.find('#');  // a comment after the values, kept for OBJ
+    if (hash != std::string_view::npos) {
+      std::size_t from = hash;
+      while (from > 0 && (line[from - 1] == ' ' || line[from - 1] == '\t')) --from;
+      ex->trailing.emplace_back(ex->slots.size() - 1, std::string(line.substr(from)));
+    }
     Tokenizer tk(hash == std::string_view::npos ? line : line.substr(0, hash));
     std::string_view tok;
     tk.next(tok);  // the keyword
@@ -240,15 +245,26 @@ void write_obj(const std::string& path, const PointCloud& c, WriteReport& rep) {
     // The other lines in order, each vertex (and its normal, when they were per vertex) back
     // where it stood.
     std::size_t from = 0, vi = 0, ni = 0;
-    for (const std::uint64_t s : ex->slots) {
+    auto comment = ex->trailing.begin();
+    for (std::size_t k = 0; k < ex->slots.size(); ++k) {
+      const std::uint64_t s = ex->slots[k];
       const std::size_t at = static_cast<std::size_t>(s >> 1);
       buf.append(ex->other, from, at - from);
       from = at;
+      const bool written = !(s & 1u) || normals;
       if (s & 1u) {
         if (normals) normal(ni);
         ++ni;
       } else {
         vertex(vi++);
+      }
+      if (comment != ex->trailing.end() && comment->first == k) {
+        if (written) {  // back before the line end the lambda wrote
+          buf.pop_back();
+          buf += comment->second;
+          buf += '\n';
+        }
+        ++comment;
       }
       out.flush_if_large(buf);
     }
