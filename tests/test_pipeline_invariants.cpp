@@ -610,4 +610,121 @@ TEST(PipelineInvariants, McmTaperKeepsTheSmoothBaseContinuousInTheInput) {
       << "seed " << seed << ": the taper should matter on fandisk's edges";
 }
 
+// Distance from a point to the surface of the cube [-1, 1]^3 (noisy_cube's shape).
+double cube_surface_distance(double x, double y, double z) {
+  const double a[3] = {std::fabs(x) - 1.0, std::fabs(y) - 1.0, std::fabs(z) - 1.0};
+  if (a[0] <= 0 && a[1] <= 0 && a[2] <= 0) return -std::max({a[0], a[1], a[2]});
+  double s = 0.0;
+  for (double v : a)
+    if (v > 0) s += v * v;
+  return std::sqrt(s);
+}
+
+double cube_rmse(const PointCloud& c) {
+  double s = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const double d = cube_surface_distance(c.absolute(i, 0), c.absolute(i, 1), c.absolute(i, 2));
+    s += d * d;
+  }
+  return std::sqrt(s / static_cast<double>(c.size()));
+}
+
+// The grown ball of DenoiseParams::neighbors_noisy, from the library's own public readings:
+// the k = neighbors radius and the noise estimate there.
+int expected_noisy_ball(const PointCloud& c, const DenoiseParams& p) {
+  const float r = estimate_radius(c.x.data(), c.y.data(), c.z.data(), c.size(), p.neighbors,
+                                  kRadiusSample, kRadiusSeed, p.threads);
+  Octree tree;
+  tree.build(c.x.data(), c.y.data(), c.z.data(), c.size(), r, p.threads);
+  const double g = estimate_noise(tree, r, p.threads) / r / p.noisy_ball_pivot;
+  const double k = p.neighbors * g * g;
+  return k > p.neighbors ? static_cast<int>(std::lround(std::min<double>(k, p.neighbors_noisy)))
+                         : p.neighbors;
+}
+
+TEST(PipelineInvariants, NoisyBallGrowsWithTheNoiseAndIsKeptOnTheMcmBase) {
+  // 30,000 points of the cube with noise 0.04 (about 0.4 of the k = 30 radius): the ball grows,
+  // the run stays on the MCM base, and the larger ball lowers the error, as on the bench's
+  // dense shapes (bench/quality, "The ball size"; sparser or noisier cubes leave the MCM base
+  // at the larger ball and are covered below).
+  const std::uint64_t seed = 1207;
+  std::vector<double> x, y, z;
+  noisy_cube(30000, 0.04, seed, x, y, z);
+  DenoiseParams p;
+  p.backend = Backend::Reference;
+  p.neighbors_noisy = 45;
+  PointCloud grown = make_cloud(x, y, z), plain = make_cloud(x, y, z);
+  const int want = expected_noisy_ball(grown, p);
+  ASSERT_GT(want, p.neighbors) << "seed " << seed;
+  const DenoiseReport rg = simfilter::denoise(grown, p);
+  EXPECT_EQ(rg.neighbors, want) << "seed " << seed;
+  EXPECT_EQ(rg.neighbors_tried, 0) << "seed " << seed;
+  EXPECT_EQ(rg.base, "mcm") << "seed " << seed;
+  EXPECT_EQ(rg.radius, estimate_radius(plain.x.data(), plain.y.data(), plain.z.data(), plain.size(),
+                                       want, kRadiusSample, kRadiusSeed, p.threads));
+  p.neighbors_noisy = 0;
+  const DenoiseReport rp = simfilter::denoise(plain, p);
+  EXPECT_EQ(rp.neighbors, 30);
+  const double eg = cube_rmse(grown), ep = cube_rmse(plain);
+  EXPECT_LT(eg, 0.95 * ep) << "seed " << seed << ": grown " << eg << " against " << ep;
+}
+
+TEST(PipelineInvariants, NoisyBallLeftWhenItsRunLeavesTheMcmBaseOrCannotGrow) {
+  const std::uint64_t seed = 1207;
+  std::vector<double> x, y, z;
+  noisy_cube(6000, 0.08, seed, x, y, z);
+  DenoiseParams p;
+  p.backend = Backend::Reference;
+  p.passes = 1;
+  auto same_as_plain = [&](DenoiseParams q, const char* what) {
+    PointCloud a = make_cloud(x, y, z), b = make_cloud(x, y, z);
+    q.neighbors_noisy = 45;
+    const DenoiseReport ra = simfilter::denoise(a, q);
+    q.neighbors_noisy = 0;
+    simfilter::denoise(b, q);
+    EXPECT_EQ(a.x, b.x) << what;
+    EXPECT_EQ(a.y, b.y) << what;
+    EXPECT_EQ(a.z, b.z) << what;
+    return ra;
+  };
+  // The bilateral base: the grown ball's run is given up, the cloud untouched by it, and the
+  // run at 30 is the plain one, bit for bit.
+  DenoiseParams bil = p;
+  bil.base = SmoothBase::Bilateral;
+  PointCloud probe = make_cloud(x, y, z);
+  bil.neighbors_noisy = 45;
+  const int want = expected_noisy_ball(probe, bil);
+  ASSERT_GT(want, 30);
+  const DenoiseReport rb = same_as_plain(bil, "bilateral base");
+  EXPECT_EQ(rb.neighbors, 30);
+  EXPECT_EQ(rb.neighbors_tried, want);
+  ASSERT_GE(rb.stages.size(), 2u);
+  EXPECT_EQ(rb.stages[0].name, "noisy ball");
+  EXPECT_EQ(rb.stages[1].name, "grown ball trial");
+  // The progress of a trial given up and of the run after it only goes forward, to 1.
+  std::vector<double> seen;
+  bil.neighbors_noisy = 45;
+  bil.progress = [&](const std::string&, double f) {
+    seen.push_back(f);
+    return true;
+  };
+  PointCloud watched = make_cloud(x, y, z);
+  simfilter::denoise(watched, bil);
+  ASSERT_FALSE(seen.empty());
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  EXPECT_EQ(seen.back(), 1.0);
+  // A given radius: nothing grows.
+  DenoiseParams given = p;
+  given.radius = 0.3;
+  const DenoiseReport rr = same_as_plain(given, "radius given");
+  EXPECT_EQ(rr.neighbors, 0);
+  EXPECT_EQ(rr.neighbors_tried, 0);
+  // Low noise (0.005, about 0.02 of the radius): the ball stays at 30.
+  x.clear(), y.clear(), z.clear();
+  noisy_cube(6000, 0.005, seed, x, y, z);
+  const DenoiseReport rl = same_as_plain(p, "low noise");
+  EXPECT_EQ(rl.neighbors, 30);
+  EXPECT_EQ(rl.neighbors_tried, 0);
+}
+
 }  // namespace

@@ -27,6 +27,14 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
   auto o = std::make_shared<FilterOptions>();
   add_common_options(sub, *o);
   add_descriptor_options(sub, *o);
+  sub->add_option("--neighbors-noisy", o->params.neighbors_noisy,
+                  "Automatic radius on a noisy cloud (noise estimate over --noisy-ball-pivot x "
+                  "the --neighbors radius): a ball of up to this many points, kept when its run "
+                  "stays on the MCM base, else the --neighbors run (0 = off)")
+      ->capture_default_str();
+  sub->add_option("--noisy-ball-pivot", o->params.noisy_ball_pivot,
+                  "With --neighbors-noisy: the ball grows as (noise / radius / this)^2")
+      ->capture_default_str();
   sub->add_option("--passes", o->params.passes,
                   "Whole-filter passes (each on the previous output, sigma re-estimated; 1 pass "
                   "uses --sigma-scale-single; --noisy-extra-pass may add one)")

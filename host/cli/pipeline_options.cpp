@@ -295,6 +295,12 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
           static_cast<std::uint64_t>(rep.reached));
   s.add("degenerate", "degenerate frames", static_cast<std::uint64_t>(rep.degenerate));
   s.add("radius", "radius", rep.radius, "(length)");
+  if (rep.neighbors > 0)
+    s.add("neighbors", "radius sized for", static_cast<std::uint64_t>(rep.neighbors),
+          "(points per ball)");
+  if (rep.neighbors_tried > 0)
+    s.add("neighbors_tried", "larger ball tried, left the MCM base",
+          static_cast<std::uint64_t>(rep.neighbors_tried), "(points per ball)");
   if (rep.cell_scale > 0) s.add("cell_scale", "octree cell edge", rep.cell_scale, "(radii)");
   s.add("sigma", "sigma", rep.sigma, "(length)");
   if (!rep.base.empty()) {

@@ -143,6 +143,9 @@ void validate(const DenoiseParams& p) {
   auto bad = [](const std::string& what) { throw UsageError(what); };
   if (!(p.radius >= 0.0) || !std::isfinite(p.radius)) bad("radius must be >= 0 (0 = automatic)");
   if (p.radius == 0.0 && p.neighbors < 4) bad("neighbors must be >= 4");
+  if (p.neighbors_noisy < 0) bad("neighbors-noisy must be >= 0 (0 = off)");
+  if (!(p.noisy_ball_pivot > 0.0) || !std::isfinite(p.noisy_ball_pivot))
+    bad("noisy-ball-pivot must be > 0");
   if (p.mcm_iterations < 0 || p.mcm_iterations > 1000) bad("mcm-iterations must be in [0, 1000]");
   if (!(p.mcm_taper >= 0.0 && p.mcm_taper <= 1.0)) bad("mcm-taper must be in [0, 1]");
   if (p.grid < 2 || p.grid > kMaxGrid) bad("grid must be in [2, " + std::to_string(kMaxGrid) + "]");
@@ -382,7 +385,13 @@ struct BaseChoice {
   ThinWalls walls;
   double sides_agreement = -1.0;  // read_sides of the input (< 0: not read)
   double sides_opposite = -1.0;
+  bool trial = false;  // a grown ball's run (denoise): it stops once the base is bilateral
 };
+
+// The run's smooth base is the bilateral one: asked for, or chosen by SmoothBase::Auto.
+bool runs_bilateral_base(const DenoiseParams& p, const BaseChoice& c) {
+  return p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && c.bilateral);
+}
 
 // Input normals whose signs agree with their neighbours' at fewer sampled points than this are
 // not oriented (random signs): separate_sides then stays off. bench/quality, input normals: the
@@ -475,9 +484,7 @@ bool thin_walls_found(const BaseChoice& c) {
 // The base choice's readings, as the report gives them.
 void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p,
                    const StageParams& sp) {
-  r.base = p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && c.bilateral)
-               ? "bilateral"
-               : "mcm";
+  r.base = runs_bilateral_base(p, c) ? "bilateral" : "mcm";
   r.base_reason = c.reason;
   r.base_sigma_n = c.first_width;
   r.noise = c.input_noise > 0.0 ? c.input_noise : 0.0;
@@ -600,25 +607,22 @@ double input_noise(BaseChoice& choice, const PointCloud& cloud, float radius, in
 // +5 / +1 %). Where the normals found them ("opposite normals") it may: the sides keep them
 // apart (chair 2 / 3 % with their normals 0.825 / 0.883 of the bilateral, with the pass).
 bool extra_pass(const DenoiseParams& p, BaseChoice& choice, const PointCloud& cloud, float radius) {
-  const bool bilateral =
-      p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral);
-  if (p.passes < 2 || !(p.noisy_extra_pass > 0.0) || !bilateral || choice.collapse ||
-      thin_walls_found(choice))
+  if (p.passes < 2 || !(p.noisy_extra_pass > 0.0) || !runs_bilateral_base(p, choice) ||
+      choice.collapse || thin_walls_found(choice))
     return false;
   return input_noise(choice, cloud, radius, p.threads) > p.noisy_extra_pass * radius;
 }
 
 // The filter up to the descriptors (and sigma) for one pass: smooth base, the smooth cloud's
 // octree, V, normals, frames, descriptors. Buffers end in the smooth tree's sorted order.
-// Returns the MCM steps kept (0 for a bilateral base). `last`: the last of several passes.
+// Returns the MCM steps kept (0 for a bilateral base; -1: a trial stopped, choice.trial).
+// `last`: the last of several passes.
 int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StageParams& sp,
                  const DenoiseParams& p, double f0, double f1, BaseChoice& choice, bool last) {
   const double span = f1 - f0;
   int steps = 0;
   bool mcm_stopped = false;
-  auto on_bilateral_base = [&] {
-    return p.base == SmoothBase::Bilateral || (p.base == SmoothBase::Auto && choice.bilateral);
-  };
+  auto on_bilateral_base = [&] { return runs_bilateral_base(p, choice); };
   bool built = false;  // the tree holds b.s* (the base's first step need not rebuild it)
   const bool first_auto = p.base == SmoothBase::Auto && !choice.decided;
   const bool walls = !choice.decided && p.thin_walls && p.base != SmoothBase::Mcm;
@@ -655,6 +659,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       choice.reason = "thin walls";
     }
   }
+  if (choice.trial && on_bilateral_base()) return -1;  // before the MCM it would not use
   // The noise estimate of the collapse checks and the early stop; reach_isolated and a bilateral
   // base reuse it.
   if ((checks || gauge) && !choice.bilateral && choice.input_noise < 0.0)
@@ -699,6 +704,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
   if (!choice.decided && !*choice.reason)
     choice.reason = p.base != SmoothBase::Auto ? "requested" : "MCM kept";
   choice.decided = true;
+  if (choice.trial && on_bilateral_base()) return -1;  // before the passes it would not use
   const bool bilateral_base = on_bilateral_base();  // Auto may have switched above
   run.tick("octree", f0 + 0.4 * span);
   run.timed("octree", nullptr, [&] {
@@ -921,6 +927,7 @@ void setup(Setup& s, const PointCloud& cloud, Backend which, const std::string& 
     }
   });
   s.report.radius = s.radius;
+  if (radius <= 0.0) s.report.neighbors = neighbors;
 }
 
 // The stage parameters of a run, its cell scale reported.
@@ -995,8 +1002,37 @@ std::shared_ptr<ComputeContext> make_compute_context(const std::string&) {
 }
 #endif
 
-DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const DumpFields& dump) {
-  validate(params);
+namespace {
+
+// The ball for the automatic radius (DenoiseParams::neighbors_noisy): `neighbors`, or more
+// where the noise fills much of that ball. bench/quality, "The ball size": the best ball grows
+// with the noise estimate over the k = 30 radius (45-60 points from about 0.35, 10-50 % lower
+// RMSE on the dense shapes); the checks that choose the base were fitted at k = 30, so the
+// larger ball is only kept where its run stays on the MCM base (denoise below).
+// The automatic radius with DenoiseParams::neighbors_noisy on: the noise is read at the
+// `neighbors` radius first.
+bool reads_noisy_ball(const DenoiseParams& p) {
+  return p.radius <= 0.0 && p.neighbors_noisy > p.neighbors;
+}
+
+int grown_neighbors(const PointCloud& cloud, const DenoiseParams& p) {
+  if (!reads_noisy_ball(p)) return p.neighbors;
+  ValidPoints v = gather_valid(cloud);
+  if (v.index.size() <= static_cast<std::size_t>(p.neighbors_noisy)) return p.neighbors;
+  const float r = choose_radius(v, 0.0, p.neighbors, p.threads);
+  Octree tree;
+  tree.build(v.x.data(), v.y.data(), v.z.data(), v.x.size(), r, p.threads);
+  const double g = estimate_noise(tree, r, p.threads) / r / p.noisy_ball_pivot;
+  const double k = p.neighbors * g * g;
+  if (!(k > p.neighbors)) return p.neighbors;
+  return static_cast<int>(std::lround(std::min<double>(k, p.neighbors_noisy)));
+}
+
+// One denoise run at the given parameters. With `rejected` set (a trial of a grown ball), the
+// run stops as soon as it leaves the MCM base (a check chose the bilateral base, or the first
+// pass's output collapsed) and leaves the cloud as it was.
+DenoiseReport denoise_run(PointCloud& cloud, const DenoiseParams& params, const DumpFields& dump,
+                          bool* rejected) {
   Setup s;
   setup(s, cloud, params.backend, params.device, params.context, params.opencl_tiles, params.radius,
         params.neighbors, params.threads, params.progress);
@@ -1010,6 +1046,7 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   std::vector<float> x = std::move(s.valid.x), y = std::move(s.valid.y), z = std::move(s.valid.z);
   std::vector<std::uint8_t> ever(s.valid.index.size(), 0);  // flags over all passes, valid order
   BaseChoice choice;
+  choice.trial = rejected != nullptr;
   Octree tree;
   Buffers b;
   int passes = params.passes;  // noisy_extra_pass may add one, decided after the first
@@ -1020,6 +1057,10 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     for (auto* v : {&x, &y, &z}) std::vector<float>().swap(*v);
     const int steps = run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0),
                                    choice, pass > 0 && pass + 1 == passes);
+    if (steps < 0) {  // a trial left the MCM base (choice.trial)
+      *rejected = true;
+      return s.report;
+    }
     s.report.passes = pass + 1;
     s.report.mcm_steps.push_back(steps);
     run.tick("similarity", f0 + 0.85 * (f1 - f0));
@@ -1033,6 +1074,10 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
       ever[i] |= b.flags[k];
     }
     if (pass == 0 && output_collapsed(b, params, choice)) {
+      if (rejected) {
+        *rejected = true;
+        return s.report;
+      }
       // Again from the input, on the bilateral base (b.p* still hold the input).
       for (std::size_t k = 0; k < b.n; ++k) {
         const std::uint32_t i = b.input_index[k];
@@ -1076,6 +1121,47 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
   }
   if (dump.any()) write_dump(cloud, b, s.valid, dump);
   return s.report;
+}
+
+// A run's report with the noisy-ball reading (and a trial given up) counted in its time.
+DenoiseReport with_time(DenoiseReport r, const char* stage, double seconds) {
+  r.stages.insert(r.stages.begin(), StageTime{stage, seconds, 0.0});
+  r.total_seconds += seconds;
+  return r;
+}
+
+}  // namespace
+
+DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const DumpFields& dump) {
+  validate(params);
+  Clock::time_point start = Clock::now();
+  const int k = grown_neighbors(cloud, params);
+  const double reading = std::chrono::duration<double>(Clock::now() - start).count();
+  if (k > params.neighbors) {
+    DenoiseParams grown = params;
+    grown.neighbors = k;
+    double reached = 0.0;  // the trial's progress, where a run given up leaves the bar
+    if (params.progress)
+      grown.progress = [&](const std::string& stage, double f) {
+        reached = std::max(reached, f);
+        return params.progress(stage, f);
+      };
+    bool rejected = false;
+    start = Clock::now();
+    DenoiseReport r = denoise_run(cloud, grown, dump, &rejected);
+    if (!rejected) return with_time(r, "noisy ball", reading);
+    const double trial = std::chrono::duration<double>(Clock::now() - start).count();
+    DenoiseParams rest = params;  // the run at `neighbors` fills the rest of the bar
+    if (params.progress)
+      rest.progress = [&](const std::string& stage, double f) {
+        return params.progress(stage, f >= 1.0 ? 1.0 : reached + (1.0 - reached) * f);
+      };
+    DenoiseReport again = denoise_run(cloud, rest, dump, nullptr);
+    again.neighbors_tried = k;
+    return with_time(with_time(again, "grown ball trial", trial), "noisy ball", reading);
+  }
+  DenoiseReport r = denoise_run(cloud, params, dump, nullptr);
+  return reads_noisy_ball(params) ? with_time(r, "noisy ball", reading) : r;
 }
 
 DenoiseReport smooth(PointCloud& cloud, const DenoiseParams& params) {

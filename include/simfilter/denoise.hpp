@@ -62,6 +62,14 @@ using ProgressFn = std::function<bool(const std::string& stage, double fraction)
 struct DenoiseParams {
   double radius = 0.0;         ///< ball radius, input length units; 0 = estimate from `neighbors`
   int neighbors = 30;          ///< mean ball count for the automatic radius (paper section 7.2)
+  int neighbors_noisy = 45;    ///< automatic radius only: where the noise estimate at the
+                               ///< `neighbors` radius exceeds `noisy_ball_pivot` x it, a ball of
+                               ///< neighbors x (noise / radius / pivot)^2 points, at most this
+                               ///< many, kept when its run stays on the MCM base with no check
+                               ///< firing (else the `neighbors` run); 0 = off. bench/quality,
+                               ///< "The ball size": 100k shapes 0.800 of the RMSE at 30, PCPNet
+                               ///< 0.880, no cloud worse; 60 turns fandisk 1 % to 1.176
+  double noisy_ball_pivot = 0.25;  ///< see neighbors_noisy (0.3: 0.802 / 0.886)
   int mcm_iterations = 8;      ///< MCM projection steps for the smooth base
                                ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
   double mcm_stop = 0.8;       ///< end MCM early when step t >= 3 moves the points (median) more
@@ -294,6 +302,9 @@ struct DenoiseReport {
   double feature_share = -1.0;  ///< the input's feature_share (DenoiseParams::featureless_share
                                 ///< compares it); negative = not read (sigma given, or
                                 ///< featureless_sigma_scale 0)
+  int neighbors = 0;           ///< mean ball count the automatic radius was sized for (0: given)
+  int neighbors_tried = 0;     ///< a larger ball tried by DenoiseParams::neighbors_noisy and
+                               ///< given up (its run left the MCM base); 0 = none
   int octree_level = 0;
   int passes = 0;              ///< whole-filter passes run (DenoiseParams::passes, or one
                                ///< more: DenoiseParams::noisy_extra_pass)
