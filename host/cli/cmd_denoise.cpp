@@ -30,7 +30,8 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
   sub->add_option("--neighbors-noisy", o->params.neighbors_noisy,
                   "Automatic radius on a noisy cloud (noise estimate over --noisy-ball-pivot x "
                   "the --neighbors radius): a ball of up to this many points, kept when its run "
-                  "stays on the MCM base, else the --neighbors run (0 = off)")
+                  "stays on the MCM base, else the --neighbors run; a trial given up costs up "
+                  "to one pass more (0 = off; 45: bench/quality, \"The noisy ball\")")
       ->capture_default_str();
   sub->add_option("--noisy-ball-pivot", o->params.noisy_ball_pivot,
                   "With --neighbors-noisy: the ball grows as (noise / radius / this)^2")

@@ -62,14 +62,15 @@ using ProgressFn = std::function<bool(const std::string& stage, double fraction)
 struct DenoiseParams {
   double radius = 0.0;         ///< ball radius, input length units; 0 = estimate from `neighbors`
   int neighbors = 30;          ///< mean ball count for the automatic radius (paper section 7.2)
-  int neighbors_noisy = 45;    ///< automatic radius only: where the noise estimate at the
+  int neighbors_noisy = 0;     ///< automatic radius only: where the noise estimate at the
                                ///< `neighbors` radius exceeds `noisy_ball_pivot` x it, a ball of
                                ///< neighbors x (noise / radius / pivot)^2 points, at most this
                                ///< many, kept when its run stays on the MCM base with no check
                                ///< firing (else the `neighbors` run); 0 = off. bench/quality,
-                               ///< "The ball size": 100k shapes 0.800 of the RMSE at 30, PCPNet
-                               ///< 0.880, no cloud worse; 60 turns fandisk 1 % to 1.176
-  double noisy_ball_pivot = 0.25;  ///< see neighbors_noisy (0.3: 0.802 / 0.886)
+                               ///< "The noisy ball": at 45, 100k shapes 0.800 of the RMSE at 30,
+                               ///< PCPNet 0.880, no cloud worse; off by default because a trial
+                               ///< given up costs up to a pass (5e6 block 1.8 x the time)
+  double noisy_ball_pivot = 0.25;  ///< see neighbors_noisy (0.3: 0.802 / 0.886 at 45)
   int mcm_iterations = 8;      ///< MCM projection steps for the smooth base
                                ///< (bench/quality: 4 and 12 within 0.05 of 8 on cube/cylinder)
   double mcm_stop = 0.8;       ///< end MCM early when step t >= 3 moves the points (median) more
