@@ -610,20 +610,11 @@ TEST(PipelineInvariants, McmTaperKeepsTheSmoothBaseContinuousInTheInput) {
       << "seed " << seed << ": the taper should matter on fandisk's edges";
 }
 
-// Distance from a point to the surface of the cube [-1, 1]^3 (noisy_cube's shape).
-double cube_surface_distance(double x, double y, double z) {
-  const double a[3] = {std::fabs(x) - 1.0, std::fabs(y) - 1.0, std::fabs(z) - 1.0};
-  if (a[0] <= 0 && a[1] <= 0 && a[2] <= 0) return -std::max({a[0], a[1], a[2]});
-  double s = 0.0;
-  for (double v : a)
-    if (v > 0) s += v * v;
-  return std::sqrt(s);
-}
-
 double cube_rmse(const PointCloud& c) {
   double s = 0.0;
   for (std::size_t i = 0; i < c.size(); ++i) {
-    const double d = cube_surface_distance(c.absolute(i, 0), c.absolute(i, 1), c.absolute(i, 2));
+    const double d =
+        simfilter_test::cube_surface_distance(c.absolute(i, 0), c.absolute(i, 1), c.absolute(i, 2));
     s += d * d;
   }
   return std::sqrt(s / static_cast<double>(c.size()));

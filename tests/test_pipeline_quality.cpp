@@ -6,19 +6,13 @@
 #include <random>
 #include <simfilter/denoise.hpp>
 
+#include "support/test_support.hpp"
+
 namespace {
 
 using namespace simfilter;
 
-// Distance from a point to the surface of the cube [-1, 1]^3.
-double cube_distance(double x, double y, double z) {
-  const double a[3] = {std::fabs(x) - 1.0, std::fabs(y) - 1.0, std::fabs(z) - 1.0};
-  if (a[0] <= 0 && a[1] <= 0 && a[2] <= 0) return -std::max({a[0], a[1], a[2]});
-  double s = 0.0;
-  for (double v : a)
-    if (v > 0) s += v * v;
-  return std::sqrt(s);
-}
+using simfilter_test::cube_surface_distance;  // of [-1, 1]^3
 
 struct NoisyCube {
   PointCloud cloud;
@@ -56,7 +50,7 @@ Rmse rmse(const NoisyCube& c, const PointCloud& p) {
   double s = 0.0, se = 0.0;
   std::size_t ne = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const double d = cube_distance(p.absolute(i, 0), p.absolute(i, 1), p.absolute(i, 2));
+    const double d = cube_surface_distance(p.absolute(i, 0), p.absolute(i, 1), p.absolute(i, 2));
     s += d * d;
     if (c.near_edge[i]) se += d * d, ++ne;
   }

@@ -68,13 +68,7 @@ NoisyCube make_noisy_cube() {
 
 // Exact unsigned distance to the cube's surface.
 double cube_distance(double x, double y, double z) {
-  const double q[3] = {std::fabs(x) - kHalf, std::fabs(y) - kHalf, std::fabs(z) - kHalf};
-  double out = 0.0, in = -1e9;
-  for (double v : q) {
-    out += std::max(v, 0.0) * std::max(v, 0.0);
-    in = std::max(in, v);
-  }
-  return std::fabs(std::sqrt(out) + std::min(in, 0.0));
+  return simfilter_test::cube_surface_distance(x, y, z, kHalf);
 }
 
 struct Rmse {

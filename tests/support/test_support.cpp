@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -89,6 +90,16 @@ void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<dou
     y.push_back(p[1] + g(rng));
     z.push_back(p[2] + g(rng));
   }
+}
+
+double cube_surface_distance(double x, double y, double z, double half) {
+  const double q[3] = {std::fabs(x) - half, std::fabs(y) - half, std::fabs(z) - half};
+  double out = 0.0, in = -1e300;
+  for (double v : q) {
+    out += std::max(v, 0.0) * std::max(v, 0.0);
+    in = std::max(in, v);
+  }
+  return std::fabs(std::sqrt(out) + std::min(in, 0.0));
 }
 
 double uniform01(std::mt19937& g) {

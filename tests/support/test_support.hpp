@@ -28,6 +28,9 @@ std::string slurp(const std::string& path);
 void noisy_cube(std::size_t n, double sigma, std::uint64_t seed, std::vector<double>& x,
                 std::vector<double>& y, std::vector<double>& z);
 
+/// Exact distance from (x, y, z) to the surface of the cube [-half, half]^3.
+double cube_surface_distance(double x, double y, double z, double half = 1.0);
+
 /// Uniform in [0, 1) and standard Gaussian (Box-Muller) draws from the 32-bit Mersenne
 /// twister, whose output sequence the C++ standard fixes: the same numbers with every standard
 /// library, which std::uniform_real_distribution and std::normal_distribution do not promise.
