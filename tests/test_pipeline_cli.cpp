@@ -135,6 +135,22 @@ TEST(PipelineCli, JsonReportAndOptions) {
   EXPECT_NE(log.find("\"sigma\":0.004"), std::string::npos) << log;
   EXPECT_NE(log.find("\"radius\":0.15"), std::string::npos) << log;
   EXPECT_NE(log.find("\"stages\":[{"), std::string::npos) << log;
+  // A given radius is sized for no ball; the automatic one says which (the noisy ball's
+  // options parse, and a cube whose noise is about 0.04 of the radius keeps the 30-point ball).
+  EXPECT_EQ(log.find("\"neighbors\""), std::string::npos) << log;
+  log.clear();
+  ASSERT_EQ(simfilter_test::run_cli("--json -q denoise '" + in + "' -o '" + dir +
+                                        "/o.xyz' --backend reference --neighbors-noisy 45 "
+                                        "--noisy-ball-pivot 0.25",
+                                    &log),
+            0)
+      << log;
+  EXPECT_EQ(simfilter_test::json_number(log, "neighbors"), 30.0) << log;
+  EXPECT_EQ(log.find("\"neighbors_tried\""), std::string::npos) << log;
+  EXPECT_NE(log.find("\"name\":\"noisy ball\""), std::string::npos) << log;
+  EXPECT_NE(simfilter_test::run_cli(
+                "-q denoise '" + in + "' -o '" + dir + "/o.xyz' --neighbors-noisy -1", &log),
+            0);
 }
 
 TEST(PipelineCli, SimilarityWritesPropertyAndColours) {
