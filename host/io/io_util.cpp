@@ -259,6 +259,16 @@ bool host_is_little_endian() {
   return b == 1;
 }
 
+Attribute float64_attribute(std::string name, const std::vector<double>& values) {
+  Attribute a;
+  a.name = std::move(name);
+  a.type = ScalarType::Float64;
+  a.bytes.resize(values.size() * 8);
+  if (!values.empty())  // an empty cloud's vectors have no storage: memcpy(null) is undefined
+    std::memcpy(a.bytes.data(), values.data(), a.bytes.size());
+  return a;
+}
+
 void set_positions(PointCloud& c, std::vector<double>&& xs, std::vector<double>&& ys,
                    std::vector<double>&& zs) {
   const std::size_t n = xs.size();

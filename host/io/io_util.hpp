@@ -110,6 +110,9 @@ using simfilter::scalar_to_double;
 using simfilter::store_scalar;
 bool is_float_type(ScalarType t);
 
+/// A float64 attribute holding the values of a text column (XYZ, OFF, OBJ readers).
+Attribute float64_attribute(std::string name, const std::vector<double>& values);
+
 /// Set the cloud's positions from absolute coordinates: origin = centre of the finite points'
 /// bounding box, x/y/z = float(coordinate - origin), source = the exact coordinates.
 void set_positions(PointCloud& c, std::vector<double>&& xs, std::vector<double>&& ys,

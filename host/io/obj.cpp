@@ -161,17 +161,11 @@ PointCloud read_obj(const FileBuffer& f) {
   ex->vertex_values = std::max<std::size_t>(values, 3);
   PointCloud c;
   const std::vector<std::string> names = vertex_columns(ex->vertex_values);
-  auto add = [&](const std::string& name, const std::vector<double>& v) {
-    Attribute a;
-    a.name = name;
-    a.type = ScalarType::Float64;
-    a.bytes.resize(v.size() * 8);
-    if (!v.empty()) std::memcpy(a.bytes.data(), v.data(), v.size() * 8);
-    c.attributes.push_back(std::move(a));
-  };
-  for (std::size_t k = 0; k < extra.size(); ++k) add(names[k], extra[k]);
+  for (std::size_t k = 0; k < extra.size(); ++k)
+    c.attributes.push_back(float64_attribute(names[k], extra[k]));
   if (vertex_normals)
-    for (int a = 0; a < 3; ++a) add(std::string("n") + "xyz"[a], nrm[a]);
+    for (int a = 0; a < 3; ++a)
+      c.attributes.push_back(float64_attribute(std::string("n") + "xyz"[a], nrm[a]));
   set_positions(c, std::move(pos[0]), std::move(pos[1]), std::move(pos[2]));
   c.meta.format = Format::Obj;
   c.meta.encoding = "ascii";

@@ -109,20 +109,17 @@ PointCloud read_off(const FileBuffer& f) {
   PointCloud c;
   const bool normals = kw.find('N') != std::string::npos && kw != "OFF";
   for (std::size_t k = 0; k < extra.size(); ++k) {
-    Attribute a;
+    std::string name;
     if (normals && k < 3)
-      a.name = std::string("n") + "xyz"[k];
+      name = std::string("n") + "xyz"[k];
     else if (kw.find('C') != std::string::npos && k - (normals ? 3 : 0) < 4)
-      a.name = std::string(k - (normals ? 3 : 0) == 0   ? "red"
-                           : k - (normals ? 3 : 0) == 1 ? "green"
-                           : k - (normals ? 3 : 0) == 2 ? "blue"
-                                                        : "alpha");
+      name = std::string(k - (normals ? 3 : 0) == 0   ? "red"
+                         : k - (normals ? 3 : 0) == 1 ? "green"
+                         : k - (normals ? 3 : 0) == 2 ? "blue"
+                                                      : "alpha");
     else
-      a.name = "col" + std::to_string(k + 3);
-    a.type = ScalarType::Float64;
-    a.bytes.resize(n * 8);
-    std::memcpy(a.bytes.data(), extra[k].data(), n * 8);
-    c.attributes.push_back(std::move(a));
+      name = "col" + std::to_string(k + 3);
+    c.attributes.push_back(float64_attribute(std::move(name), extra[k]));
   }
   set_positions(c, std::move(pos[0]), std::move(pos[1]), std::move(pos[2]));
   c.meta.format = Format::Off;

@@ -125,16 +125,11 @@ PointCloud read_xyz(const FileBuffer& f) {
     for (std::size_t k = 3; k < ncols; ++k) ex->columns.push_back(column_name(k, ncols));
   }
   for (std::size_t k = 3; k < ncols; ++k) {
-    Attribute a;
-    a.name = ex->columns[k];
     for (const auto& o : c.attributes)
-      if (o.name == a.name) fail(f.path, "column '" + a.name + "' named twice in the header");
-    a.type = ScalarType::Float64;
-    a.bytes.resize(cols[k].size() * 8);
-    if (!a.bytes.empty())  // an empty cloud's vectors have no storage: memcpy(null) is undefined
-      std::memcpy(a.bytes.data(), cols[k].data(), a.bytes.size());
+      if (o.name == ex->columns[k])
+        fail(f.path, "column '" + o.name + "' named twice in the header");
+    c.attributes.push_back(float64_attribute(ex->columns[k], cols[k]));
     std::vector<double>().swap(cols[k]);
-    c.attributes.push_back(std::move(a));
   }
   set_positions(c, std::move(cols[0]), std::move(cols[1]), std::move(cols[2]));
   c.meta.format = Format::Xyz;
