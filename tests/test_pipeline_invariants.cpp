@@ -694,7 +694,6 @@ TEST(PipelineInvariants, NoisyBallLeftWhenItsRunLeavesTheMcmBaseOrCannotGrow) {
   EXPECT_EQ(rb.stages[1].name, "grown ball trial");
   // The progress of a trial given up and of the run after it only goes forward, to 1.
   std::vector<double> seen;
-  bil.neighbors_noisy = 45;
   bil.progress = [&](const std::string&, double f) {
     seen.push_back(f);
     return true;

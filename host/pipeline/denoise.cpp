@@ -1015,11 +1015,14 @@ bool reads_noisy_ball(const DenoiseParams& p) {
   return p.radius <= 0.0 && p.neighbors_noisy > p.neighbors;
 }
 
-int grown_neighbors(const PointCloud& cloud, const DenoiseParams& p) {
+// `radius`: the `neighbors` radius it read, for the run at `neighbors` to reuse (0: not read).
+int grown_neighbors(const PointCloud& cloud, const DenoiseParams& p, float* radius) {
+  *radius = 0.f;
   if (!reads_noisy_ball(p)) return p.neighbors;
   ValidPoints v = gather_valid(cloud);
   if (v.index.size() <= static_cast<std::size_t>(p.neighbors_noisy)) return p.neighbors;
   const float r = choose_radius(v, 0.0, p.neighbors, p.threads);
+  *radius = r;
   Octree tree;
   tree.build(v.x.data(), v.y.data(), v.z.data(), v.x.size(), r, p.threads);
   const double g = estimate_noise(tree, r, p.threads) / r / p.noisy_ball_pivot;
@@ -1135,8 +1138,18 @@ DenoiseReport with_time(DenoiseReport r, const char* stage, double seconds) {
 DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const DumpFields& dump) {
   validate(params);
   Clock::time_point start = Clock::now();
-  const int k = grown_neighbors(cloud, params);
+  float r0 = 0.f;
+  const int k = grown_neighbors(cloud, params, &r0);
   const double reading = std::chrono::duration<double>(Clock::now() - start).count();
+  // The run at `neighbors` takes the radius just read rather than estimating it again (the
+  // same float, so the same run), and reports the ball it was sized for.
+  DenoiseParams at_neighbors = params;
+  if (r0 > 0.f) at_neighbors.radius = r0;
+  auto run_at_neighbors = [&](const DenoiseParams& q) {
+    DenoiseReport r = denoise_run(cloud, q, dump, nullptr);
+    if (r0 > 0.f) r.neighbors = params.neighbors;
+    return r;
+  };
   if (k > params.neighbors) {
     DenoiseParams grown = params;
     grown.neighbors = k;
@@ -1151,16 +1164,16 @@ DenoiseReport denoise(PointCloud& cloud, const DenoiseParams& params, const Dump
     DenoiseReport r = denoise_run(cloud, grown, dump, &rejected);
     if (!rejected) return with_time(r, "noisy ball", reading);
     const double trial = std::chrono::duration<double>(Clock::now() - start).count();
-    DenoiseParams rest = params;  // the run at `neighbors` fills the rest of the bar
+    DenoiseParams rest = at_neighbors;  // the run at `neighbors` fills the rest of the bar
     if (params.progress)
       rest.progress = [&](const std::string& stage, double f) {
         return params.progress(stage, f >= 1.0 ? 1.0 : reached + (1.0 - reached) * f);
       };
-    DenoiseReport again = denoise_run(cloud, rest, dump, nullptr);
+    DenoiseReport again = run_at_neighbors(rest);
     again.neighbors_tried = k;
     return with_time(with_time(again, "grown ball trial", trial), "noisy ball", reading);
   }
-  DenoiseReport r = denoise_run(cloud, params, dump, nullptr);
+  DenoiseReport r = run_at_neighbors(at_neighbors);
   return reads_noisy_ball(params) ? with_time(r, "noisy ball", reading) : r;
 }
 
