@@ -118,6 +118,9 @@ simfilter::DenoiseReport expect_denoise_agrees(const Cloud& cloud, simfilter::De
   EXPECT_EQ(rr.base, ro.base);
   EXPECT_EQ(rr.base_reason, ro.base_reason);
   EXPECT_EQ(rr.noise, ro.noise);
+  // The sides from visibility are read on the host over the first bilateral base's input tree.
+  EXPECT_EQ(rr.visibility, ro.visibility);
+  EXPECT_EQ(rr.sides_from, ro.sides_from);
   EXPECT_NEAR(rr.output_collapse_reading, ro.output_collapse_reading,
               kClose * rr.radius / std::max(rr.noise, 1e-30));
   if (p.passes == 1) {
@@ -151,6 +154,11 @@ TEST_P(EndToEnd, DenoiseAgreesAtDefaults) {
   // Only the chair's first pass is run again, on the bilateral base.
   EXPECT_EQ(r.base_reason == "output collapse", GetParam() == "chair")
       << r.base_reason << ", output reading " << r.output_collapse_reading;
+  // On the bilateral base the sides come from visibility, except on the bunny's range scan,
+  // which the views see from both sides.
+  if (r.base == "bilateral") {
+    EXPECT_EQ(r.sides_from == "visibility", GetParam() != "bunny") << r.visibility;
+  }
 }
 
 // One pass over the 27-cell block (the paper's setting): no pass starts from differing inputs.

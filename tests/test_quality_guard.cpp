@@ -282,7 +282,7 @@ TEST_P(DenseSphere, KeepsEveryMcmStepWhereTheyStillRemoveNoise) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Noise, DenseSphere,
-                         // Measured by this test: 1 % 2.150e-3 / 8.956e-3 (0.240), reading 0.46;
+                         // Measured by this test: 1 % 2.150e-3 / 8.983e-3 (0.239), reading 0.46;
                          // 2 % 17.26e-3 / 29.55e-3 (0.584), reading 0.66 (the bilateral base
                          // runs its extra pass, noisy_extra_pass; 10.47e-3 / 30.15e-3 before it).
                          // Before the floor of 0.18 and the noisy-ball rule MCM stopped in both
@@ -425,10 +425,10 @@ TEST_P(PunetGuard, QuadricWidthBeatsTheMcmWidthAndTheBilateral) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, PunetGuard,
-                         // Measured by this test: star 0.665 / 0.948, eight 0.581 / 0.842,
-                         // duck 0.728 / 0.962, both runs with their third pass
-                         // (noisy_extra_pass; star 0.735 / 0.905 before it); the bounds leave
-                         // about 3 %.
+                         // Measured by this test: star 0.670 / 0.951, eight 0.583 / 0.849,
+                         // duck 0.737 / 0.964, both runs with their third pass and the sides
+                         // from visibility (star 0.665 / 0.948 before them, 0.735 / 0.905
+                         // before the third pass); the bounds leave about 3 %.
                          ::testing::Values(PunetCase{"star", 0.69, 0.975},
                                            PunetCase{"eight", 0.60, 0.87},
                                            PunetCase{"duck", 0.75, 0.99}),
@@ -470,8 +470,9 @@ TEST(NoisyExtraPass, AThirdPassWhereTheNoiseFillsTheBallOnlyThere) {
     if (frac > 0.02) {
       EXPECT_GT(reading, 0.18) << msg;
       EXPECT_EQ(rep.passes, 3) << msg;
-      // Measured by this test: 9.16e-3 against 11.54e-3 (0.794); bound with 3 % slack.
-      EXPECT_LT(a, 0.82 * b) << msg;
+      // Measured by this test: 9.18e-3 against 11.39e-3 (0.806; 0.794 before the sides from
+      // visibility, which both runs take); bound with 3 % slack.
+      EXPECT_LT(a, 0.83 * b) << msg;
     } else {
       EXPECT_LT(reading, 0.18) << msg;
       EXPECT_EQ(rep.passes, 2) << msg;
@@ -531,9 +532,10 @@ ChairRuns run_chair(double frac) {
 }
 
 // Measured by the chair test below, plus slack: the cell is won against the bilateral, by
-// 12 % here (11 % on the bench's noise), where the MCM base lost by 67 %.
-constexpr double kMaxCollapseGain = 0.56;   // default / the MCM base (measured 0.529)
-constexpr double kMaxCollapseRatio = 0.92;  // default / bilateral (measured 0.884)
+// 27 % here (26 % on the bench's noise) with the sides from visibility (12 % before them), where
+// the MCM base lost by 63 %.
+constexpr double kMaxCollapseGain = 0.48;   // default / the MCM base (measured 0.448)
+constexpr double kMaxCollapseRatio = 0.77;  // default / bilateral (measured 0.730)
 
 // The PU-Net chair at 1 % noise: MCM does not stop on it, but its thin legs and slats are
 // pulled together, so the MCM base moves the median point 1.36 x the noise estimate
@@ -567,9 +569,10 @@ TEST(PunetCollapse, ChairLeavesTheMcmBaseThatPullsItsPartsTogether) {
   EXPECT_LT(c.ours, kMaxCollapseRatio * c.bilateral) << msg;
 }
 
-// Measured by the chair 2 % test below, plus slack.
-constexpr double kMaxOutputGain = 0.85;   // default / the MCM base (measured 0.788)
-constexpr double kMaxOutputRatio = 1.01;  // default / bilateral (measured 0.987)
+// Measured by the chair 2 % test below, plus slack (0.788 / 0.987 before the sides from
+// visibility, which its rerun on the bilateral base takes).
+constexpr double kMaxOutputGain = 0.77;   // default / the MCM base (measured 0.738)
+constexpr double kMaxOutputRatio = 0.94;  // default / bilateral (measured 0.910)
 
 // The PU-Net chair at 2 % noise: MCM neither stops nor moves the median point more than 1.25 x
 // the noise estimate (0.92: its legs and slats are thinner than the noise is deep), but the first

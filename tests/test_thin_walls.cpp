@@ -105,11 +105,15 @@ TEST(ThinWalls, DenoiseKeepsTheSheetsApartWhereMcmPullsThemTogether) {
   EXPECT_EQ(rep.base, "bilateral") << "seed " << seed;
   EXPECT_EQ(rep.base_reason, "thin walls") << "seed " << seed;
   EXPECT_GT(rep.noise, 0.0) << "seed " << seed;  // the bilateral base's width reads it
-  // Measured at this seed: the sheets 0.86 of the gap apart, 0.82 of the noise left; the
-  // normals, frames and descriptors still see both sheets in every ball.
+  // Measured at this seed: the sheets 0.92 of the gap apart, 0.67 of the noise left, with the
+  // sides from visibility (the two sheets read 0.70, as a thin plate seen from outside); 0.86
+  // and 0.82 without them, where the normals, frames and descriptors see both sheets in every
+  // ball.
   const Sheets kept = sheets_of(on, s), noisy = sheets_of(in, s);
-  EXPECT_GT(kept.separation, 0.75 * kGap) << "seed " << seed;
-  EXPECT_LT(kept.rms, 0.9 * noisy.rms) << "seed " << seed;
+  EXPECT_TRUE(rep.sides) << "seed " << seed;
+  EXPECT_EQ(rep.sides_from, "visibility") << "seed " << seed;
+  EXPECT_GT(kept.separation, 0.85 * kGap) << "seed " << seed;
+  EXPECT_LT(kept.rms, 0.75 * noisy.rms) << "seed " << seed;
 
   p.thin_walls = false;  // MCM base: both sheets drawn to the middle
   p.output_collapse = 0.0;
@@ -124,14 +128,15 @@ TEST(ThinWalls, DenoiseKeepsTheSheetsApartWhereMcmPullsThemTogether) {
 
   // Without the wall test the output check still sees the sheets pulled together: the first
   // pass moved the points further than noise can, and it runs again on the bilateral base
-  // (without the gap's cap on its width). Measured: 0.33 of the gap apart.
+  // (without the gap's cap on its width). Measured: 0.87 of the gap apart, with the sides from
+  // visibility (0.33 without).
   p.output_collapse = simfilter::DenoiseParams().output_collapse;
   simfilter::PointCloud net = in;
   const simfilter::DenoiseReport rep_net = simfilter::denoise(net, p);
   EXPECT_EQ(rep_net.base_reason, "output collapse") << "seed " << seed;
   EXPECT_GT(rep_net.output_collapse_reading, p.output_collapse) << "seed " << seed;
   const Sheets caught = sheets_of(net, s);
-  EXPECT_GT(caught.separation, 0.25 * kGap) << "seed " << seed;
+  EXPECT_GT(caught.separation, 0.75 * kGap) << "seed " << seed;
   EXPECT_LT(caught.separation, kept.separation) << "seed " << seed;  // the wall test does better
 }
 

@@ -67,6 +67,13 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
                       "point whose normal disagrees with most of its ball, nor when the normals' "
                       "signs look random); 0 = off"))
       ->capture_default_str();
+  zero_or_one(
+      sub->add_option("--visibility-sides", o->params.visibility_sides,
+                      "With --separate-sides, on bare points: the bilateral base reads each "
+                      "point's side from outside (its ball's normal signed towards the views "
+                      "that see it) and keeps the sides apart, where the cloud reads as closed "
+                      "(report visibility >= 0.6; open scans are seen from both sides); 0 = off"))
+      ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "
                   "normal, tangent, descriptor, weight_sum, candidates, all");

@@ -322,7 +322,11 @@ void print_report(const CliContext& ctx, const DenoiseReport& rep, const Summary
   if (command == "denoise") {
     s.add("thin_walls", "balls holding two sheets", rep.thin_walls, "(share)");
     s.add("wall_gap", "thin walls' gap (0 = none)", rep.wall_gap, "(length)");
-    s.add("sides", "sides kept apart by input normals", rep.sides ? "yes" : "no");
+    s.add("sides", "sides kept apart", rep.sides ? "yes" : "no");
+    if (rep.sides) s.add("sides_from", "sides read from", rep.sides_from);
+    if (rep.visibility >= 0)
+      s.add("visibility", "points seen from one side", rep.visibility,
+            "(median decisiveness; sides from visibility at 0.6 and over)");
     if (rep.sides_agreement >= 0)
       s.add("sides_agreement", "input normals agreeing with their ball", rep.sides_agreement,
             "(share; under 0.5: random signs, sides off)");

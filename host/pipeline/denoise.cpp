@@ -386,6 +386,10 @@ struct BaseChoice {
   double sides_agreement = -1.0;  // read_sides of the input (< 0: not read)
   double sides_opposite = -1.0;
   bool trial = false;  // a grown ball's run (denoise): it stops once the base is bilateral
+  // Bare points: the first bilateral base reads the sides from visibility (visibility_sides).
+  bool visibility_pending = false;
+  double visibility = -1.0;                   // its median decisiveness (< 0: not read)
+  std::vector<float> side_x, side_y, side_z;  // the sides it kept, in valid order (else empty)
 };
 
 // The run's smooth base is the bilateral one: asked for, or chosen by SmoothBase::Auto.
@@ -481,6 +485,43 @@ bool thin_walls_found(const BaseChoice& c) {
   return c.walls.fraction > kThinWallShare;
 }
 
+// Sides from visibility where the cloud reads as closed: points seen from one side only. The
+// median decisiveness reads 0.73-1.0 on the PU-Net shapes, 1.0 on CGAL's anchor and fandisk,
+// 0.10-0.33 on the data folder's open scans (bunny range scans, an RGB-D frame, airborne LiDAR,
+// CGAL's b9), whose points the views see from both sides (bench/quality, sides from
+// visibility).
+constexpr double kVisibilityDecisive = 0.6;
+
+// The first bilateral base of a run on bare points (choice.visibility_pending): the sides read
+// from visibility over the tree, which must hold the pass's input (b.s* == b.p*), built here
+// unless `built`. Kept, in b.in* and in valid order in the choice, where the cloud reads as
+// closed; sp.sides then holds for every pass.
+void read_visibility(Run& run, Octree& tree, Buffers& b, StageParams& sp, const DenoiseParams& p,
+                     BaseChoice& choice, bool& built) {
+  if (!choice.visibility_pending || choice.trial) return;
+  choice.visibility_pending = false;
+  if (!built)
+    run.timed("octree", nullptr,
+              [&] { build_sorted(tree, b, b.sx, b.sy, b.sz, sp.cell_edge, p.threads); });
+  built = true;
+  VisibilitySides v;
+  run.timed("visibility", nullptr,
+            [&] { v = visibility_sides(tree, sp.radius, kVisibilityDecisive, p.threads); });
+  choice.visibility = v.decisive;
+  if (v.x.size() != b.n) return;  // an open cloud
+  for (auto* c : {&choice.side_x, &choice.side_y, &choice.side_z}) c->assign(b.n, 0.f);
+  for (std::size_t k = 0; k < b.n; ++k) {
+    const std::uint32_t i = b.input_index[k];
+    choice.side_x[i] = v.x[k];
+    choice.side_y[i] = v.y[k];
+    choice.side_z[i] = v.z[k];
+  }
+  b.inx = std::move(v.x);
+  b.iny = std::move(v.y);
+  b.inz = std::move(v.z);
+  sp.sides = true;
+}
+
 // The base choice's readings, as the report gives them.
 void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p,
                    const StageParams& sp) {
@@ -494,6 +535,8 @@ void report_choice(DenoiseReport& r, const BaseChoice& c, const DenoiseParams& p
   r.thin_walls = c.walls.fraction;
   r.wall_gap = thin_walls_found(c) ? c.walls.gap : 0.0;
   r.sides = sp.sides && r.base == "bilateral";
+  r.sides_from = !r.sides ? "" : c.side_x.empty() ? "input normals" : "visibility";
+  r.visibility = c.visibility;
   r.sides_agreement = c.sides_agreement;
   r.sides_opposite = c.sides_opposite;
 }
@@ -666,6 +709,7 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
     run.timed("base_choice", nullptr,
               [&] { choice.input_noise = estimate_noise(tree, sp.radius, p.threads); });
   if (on_bilateral_base()) {
+    read_visibility(run, tree, b, sp, p, choice, built);
     run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, built);
   } else {
     steps =
@@ -696,7 +740,9 @@ int run_analysis(Run& run, StageBackend& be, Octree& tree, Buffers& b, StagePara
       b.sx = b.px;
       b.sy = b.py;
       b.sz = b.pz;
-      run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice);
+      bool input_tree = false;  // the tree holds MCM's last positions
+      read_visibility(run, tree, b, sp, p, choice, input_tree);
+      run_bilateral_base(run, be, tree, b, sp, p, f0, f0 + 0.4 * span, choice, input_tree);
       steps = 0;
       mcm_stopped = false;
     }
@@ -1050,13 +1096,16 @@ DenoiseReport denoise_run(PointCloud& cloud, const DenoiseParams& params, const 
   std::vector<std::uint8_t> ever(s.valid.index.size(), 0);  // flags over all passes, valid order
   BaseChoice choice;
   choice.trial = rejected != nullptr;
+  choice.visibility_pending = params.separate_sides && params.visibility_sides && inx.empty();
   Octree tree;
   Buffers b;
   int passes = params.passes;  // noisy_extra_pass may add one, decided after the first
   for (int pass = 0; pass < passes; ++pass) {
     const double f0 = 0.05 + 0.95 * pass / passes;
     const double f1 = 0.05 + 0.95 * (pass + 1) / passes;
-    load_positions(b, x, y, z, inx, iny, inz);
+    const bool seen = !choice.side_x.empty();  // sides from visibility, read in the first pass
+    load_positions(b, x, y, z, seen ? choice.side_x : inx, seen ? choice.side_y : iny,
+                   seen ? choice.side_z : inz);
     for (auto* v : {&x, &y, &z}) std::vector<float>().swap(*v);
     const int steps = run_analysis(run, *s.backend, tree, b, sp, params, f0, f0 + 0.85 * (f1 - f0),
                                    choice, pass > 0 && pass + 1 == passes);

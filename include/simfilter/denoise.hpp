@@ -233,12 +233,26 @@ struct DenoiseParams {
                                ///< off. With base Auto, a first pass that would keep the MCM
                                ///< base takes the bilateral one where the normals show the far
                                ///< side of thin parts behind in over 0.35 of the balls (report
-                               ///< sides_opposite; reason "opposite normals"). Nothing changes
-                               ///< without input normals. bench/quality, input normals: PU-Net
-                               ///< 5k with the true normals given, geometric-mean ratio to the
-                               ///< bilateral 0.749 (orientation alone) -> 0.716, 60 of 60 cells
+                               ///< sides_opposite; reason "opposite normals"). Without input
+                               ///< normals, see visibility_sides. bench/quality, input
+                               ///< normals: PU-Net 5k with the true normals given, geometric-
+                               ///< mean ratio to the bilateral 0.749 (orientation alone) ->
+                               ///< 0.716, 60 of 60 cells
                                ///< (casting 2 % 1.185 -> 0.767, chair 2 % 1.076 -> 0.825); 5 %
                                ///< of the signs flipped 0.757 -> 0.734
+  bool visibility_sides = true;  ///< with separate_sides, for points without input normals
+                                 ///< orienting the normals: the first bilateral base reads each
+                                 ///< point's side from outside (visibility_sides: its ball's
+                                 ///< PCA normal signed towards the views that see it, 128
+                                 ///< views) and keeps the sides apart as with input normals,
+                                 ///< where the cloud reads as closed (report visibility, the
+                                 ///< median decisiveness, at least 0.6: closed shapes 0.8-1.0,
+                                 ///< open scans 0.07-0.32). Not on the MCM base, and the frames
+                                 ///< stay oriented as without normals. bench/quality, sides
+                                 ///< from visibility: PU-Net 5k 59 -> 60 of 60 cells won,
+                                 ///< geometric-mean ratio to the bilateral 0.767 -> 0.738
+                                 ///< (casting 2 % 1.185 -> 0.902); thinned PCPNet shapes and
+                                 ///< the dragon 0.996 / 0.993 of their error without it
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
@@ -321,8 +335,12 @@ struct DenoiseReport {
                                ///< looked for: DenoiseParams::thin_walls off, or MCM base only)
   double wall_gap = 0.0;       ///< their median gap when over the 10 % that counts as thin
                                ///< walls, length units; 0 = no thin walls
-  bool sides = false;          ///< the bilateral base kept the sides apart by the input normals
-                               ///< (DenoiseParams::separate_sides)
+  bool sides = false;          ///< the bilateral base kept the sides apart, by the input normals
+                               ///< or by visibility (DenoiseParams::separate_sides,
+                               ///< visibility_sides; sides_from says which)
+  std::string sides_from;      ///< "input normals", "visibility" or "" (sides off)
+  double visibility = -1.0;    ///< the median decisiveness visibility_sides read (sides from
+                               ///< visibility at 0.6 and over); negative = not read
   double sides_agreement = -1.0;  ///< share of sampled points whose input normal agrees with
                                   ///< more than half of its 16 nearest: under 0.5 the signs are
                                   ///< taken as random and the sides stay off; negative = not read

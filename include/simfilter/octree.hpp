@@ -161,6 +161,31 @@ struct ThinWalls {
 /// about 20 %. Deterministic, whatever `threads` (0 = all hardware threads).
 ThinWalls detect_thin_walls(const Octree& tree, float radius, int threads = 0);
 
+/// What visibility_sides read: each point's side of the surface as seen from outside.
+struct VisibilitySides {
+  /// Per point, in the tree's sorted order: its ball's PCA normal, signed towards the views that
+  /// see it (the sum of <n, d> over those views >= 0). On a closed surface it faces out, so the
+  /// two sheets of a wall thinner than the ball face away from each other. Empty when the
+  /// reading is under the min_decisive asked for.
+  std::vector<float> x, y, z;
+  /// Median over a fixed-stride sample of at most 10,000 points of |sum of <n, d>| / sum of
+  /// |<n, d>| over 32 views that see each (0 for a point no view sees): 1 where a point is seen
+  /// from one side only, about 0 where it is seen from both (an open sheet, a single scan). 0
+  /// when nothing was read.
+  double decisive = 0.0;
+};
+
+/// Sides of a closed surface read from outside, for points without oriented normals: 128
+/// directions spread over the sphere (a Fibonacci lattice), each an orthographic view whose
+/// pixels are 0.7 x `radius` wide; in each view a point is seen when it lies within 0.6 x
+/// `radius` of the nearest point of its pixel (noise within a wall's gap keeps a sheet seen
+/// from its own side). Wider clouds take wider pixels, at most about 4 M per view. The PCA
+/// normal is fitted over the ball of `radius` (at least 3 points; else no side, zero normal).
+/// The sides are computed only where `decisive` reaches min_decisive. Deterministic, whatever
+/// `threads` (0 = all hardware threads).
+VisibilitySides visibility_sides(const Octree& tree, float radius, double min_decisive,
+                                 int threads = 0);
+
 /// Mean nearest-neighbour spacing of a fixed-seed sample (for `simfilter info`).
 float estimate_spacing(const float* x, const float* y, const float* z, std::size_t n,
                        std::size_t sample = 2000, std::uint64_t seed = 0x5eed5eedULL);
