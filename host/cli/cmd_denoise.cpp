@@ -72,7 +72,9 @@ void register_denoise(CLI::App& app, CliContext& ctx) {
                       "With --separate-sides, on bare points: the bilateral base reads each "
                       "point's side from outside (its ball's normal signed towards the views "
                       "that see it) and keeps the sides apart, where the cloud reads as closed "
-                      "(report visibility >= 0.6; open scans are seen from both sides); 0 = off"))
+                      "(report visibility >= 0.6; open scans are seen from both sides); 0 = off, "
+                      "also for a closed part with an open sheet beside it (a ground plane), "
+                      "whose sides would follow its noise"))
       ->capture_default_str();
   sub->add_option("--dump", o->dump,
                   "Per-point fields added to the output, comma separated: smooth, height, "

@@ -252,7 +252,11 @@ struct DenoiseParams {
                                  ///< from visibility: PU-Net 5k 59 -> 60 of 60 cells won,
                                  ///< geometric-mean ratio to the bilateral 0.767 -> 0.738
                                  ///< (casting 2 % 1.185 -> 0.902); thinned PCPNet shapes and
-                                 ///< the dragon 0.996 / 0.993 of their error without it
+                                 ///< the dragon 0.996 / 0.993 of their error without it.
+                                 ///< Its cost: an open sheet beside a closed part (a ground
+                                 ///< plane under a shape, on the bilateral base) takes sides
+                                 ///< that follow its noise, +59-64 % on the plane there; turn
+                                 ///< it off for such scenes
   Backend backend = Backend::Auto;  ///< Auto: OpenCL when a device is available, else reference
   std::string device;               ///< OpenCL device selector ("" = first GPU, else first device)
   std::shared_ptr<ComputeContext> context;  ///< OpenCL device to reuse (then `device` is
