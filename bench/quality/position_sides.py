@@ -3,10 +3,10 @@
 """Usage (from the repository root, after building build/simfilter and running the PU-Net rows
 of punet-defaults, whose bilateral figures are the reference; SCREEN is a second build with
 bench/quality/position_sides.patch applied):
-  git worktree add /tmp/sides HEAD && git -C /tmp/sides apply "$PWD/bench/quality/position_sides.patch"
-  cmake -S /tmp/sides -B /tmp/sides/build -DCMAKE_BUILD_TYPE=Release -DSIMFILTER_BUILD_TESTS=OFF \
-        -DSIMFILTER_BUILD_BENCH=OFF && cmake --build /tmp/sides/build -j2 --target simfilter_cli
-  /usr/bin/python3 bench/quality/position_sides.py /tmp/sides/build/simfilter [--gates 0,0.56,0.58] [CELL:NOISE ...]
+  git worktree add ../simfilter-sides HEAD && git -C ../simfilter-sides apply "$PWD/bench/quality/position_sides.patch"
+  cmake -S ../simfilter-sides -B ../simfilter-sides/build -DCMAKE_BUILD_TYPE=Release -DSIMFILTER_BUILD_TESTS=OFF \
+        -DSIMFILTER_BUILD_BENCH=OFF && cmake --build ../simfilter-sides/build -j2 --target simfilter_cli
+  /usr/bin/python3 bench/quality/position_sides.py ../simfilter-sides/build/simfilter [--gates 0,0.56,0.58] [CELL:NOISE ...]
 
 With oriented normals, separate_sides keeps the two sheets of a thin wall apart and wins
 PU-Net casting 2 % (section "Input normals"); propagated normals do not (mst_orient.py). Here
