@@ -128,8 +128,7 @@ TEST(ReachIsolated, CliReportsItAndZeroTurnsItOff) {
   const std::string in = simfilter_test::tmp("reach_in.ply");
   const std::string out = simfilter_test::tmp("reach_out.ply");
   simfilter::write_cloud(in, simfilter::make_cloud(s.x, s.y, s.z));
-  const std::string base = "--json denoise " + in + " -o " + out +
-                           " --backend reference --radius " + std::to_string(kRadius);
+  const std::string base = simfilter_test::reference_denoise_args(in, out, kRadius);
   std::string text;
   ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
   EXPECT_GE(simfilter_test::json_number(text, "reached"), static_cast<double>(s.tails.size()))

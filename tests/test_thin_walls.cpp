@@ -146,8 +146,7 @@ TEST(ThinWalls, CliAndInfoReportTheWallsAndZeroTurnsTheTestOff) {
   const std::string in = simfilter_test::tmp("walls_in.ply");
   const std::string out = simfilter_test::tmp("walls_out.ply");
   simfilter::write_cloud(in, simfilter::make_cloud(s.x, s.y, s.z));
-  const std::string base = "--json denoise " + in + " -o " + out +
-                           " --backend reference --radius " + std::to_string(kRadius);
+  const std::string base = simfilter_test::reference_denoise_args(in, out, kRadius);
   std::string text;
   ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
   EXPECT_NEAR(simfilter_test::json_number(text, "wall_gap"), kGap, 0.15 * kGap)
@@ -261,9 +260,8 @@ TEST(ThinWalls, CliReportsTheSidesAndZeroTurnsThemOff) {
   const std::string in = simfilter_test::tmp("sides_in.ply");
   const std::string out = simfilter_test::tmp("sides_out.ply");
   simfilter::write_cloud(in, close_wall(seed, 0.0).cloud);
-  const std::string base = "--json denoise " + in + " -o " + out +
-                           " --backend reference --base bilateral --radius " +
-                           std::to_string(kRadius);
+  const std::string base =
+      simfilter_test::reference_denoise_args(in, out, kRadius) + " --base bilateral";
   std::string text;
   ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
   EXPECT_NE(text.find("\"sides\":\"yes\""), std::string::npos) << text << "\nseed " << seed;

@@ -194,9 +194,8 @@ TEST(Visibility, CliReportsTheSidesFromVisibilityAndZeroTurnsThemOff) {
   const std::string out = simfilter_test::tmp("visibility_out.ply");
   const Plate p = plate(seed);
   simfilter::write_cloud(in, simfilter::make_cloud(p.x, p.y, p.z));
-  const std::string base = "--json denoise " + in + " -o " + out +
-                           " --backend reference --base bilateral --radius " +
-                           std::to_string(kRadius);
+  const std::string base =
+      simfilter_test::reference_denoise_args(in, out, kRadius) + " --base bilateral";
   std::string text;
   ASSERT_EQ(simfilter_test::run_cli(base, &text), 0) << text;
   EXPECT_NE(text.find("\"sides\":\"yes\""), std::string::npos) << text << "\nseed " << seed;

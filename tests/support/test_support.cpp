@@ -69,6 +69,11 @@ std::string tmp(const std::string& name) {
   return (fs::path(temp_dir()) / name).string();
 }
 
+std::string reference_denoise_args(const std::string& in, const std::string& out, double radius) {
+  return "--json denoise " + in + " -o " + out + " --backend reference --radius " +
+         std::to_string(radius);
+}
+
 std::string slurp(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
   std::stringstream s;

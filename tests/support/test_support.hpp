@@ -41,6 +41,10 @@ double gaussian(std::mt19937& g);
 /// stdout+stderr into *output.
 int run_cli(const std::string& args, std::string* output = nullptr);
 
+/// The arguments of a `--json denoise` run of `in` to `out` on the reference backend at the given
+/// radius, for run_cli (the CLI tests of the base choice and the sides).
+std::string reference_denoise_args(const std::string& in, const std::string& out, double radius);
+
 /// The number after `"key":` in a JSON report (the first such key), or NaN if absent.
 double json_number(const std::string& json, const std::string& key);
 
