@@ -471,8 +471,8 @@ TEST(NoisyExtraPass, AThirdPassWhereTheNoiseFillsTheBallOnlyThere) {
       EXPECT_GT(reading, 0.18) << msg;
       EXPECT_EQ(rep.passes, 3) << msg;
       // Measured by this test: 9.18e-3 against 11.39e-3 (0.806; 0.794 before the sides from
-      // visibility, which both runs take); bound with 3 % slack.
-      EXPECT_LT(a, 0.83 * b) << msg;
+      // visibility, which both runs take); the bound, set with 3 % slack over 0.794, stays.
+      EXPECT_LT(a, 0.82 * b) << msg;
     } else {
       EXPECT_LT(reading, 0.18) << msg;
       EXPECT_EQ(rep.passes, 2) << msg;

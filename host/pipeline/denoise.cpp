@@ -1050,18 +1050,18 @@ std::shared_ptr<ComputeContext> make_compute_context(const std::string&) {
 
 namespace {
 
-// The ball for the automatic radius (DenoiseParams::neighbors_noisy): `neighbors`, or more
-// where the noise fills much of that ball. bench/quality, "The ball size": the best ball grows
-// with the noise estimate over the k = 30 radius (45-60 points from about 0.35, 10-50 % lower
-// RMSE on the dense shapes); the checks that choose the base were fitted at k = 30, so the
-// larger ball is only kept where its run stays on the MCM base (denoise below).
 // The automatic radius with DenoiseParams::neighbors_noisy on: the noise is read at the
 // `neighbors` radius first.
 bool reads_noisy_ball(const DenoiseParams& p) {
   return p.radius <= 0.0 && p.neighbors_noisy > p.neighbors;
 }
 
-// `radius`: the `neighbors` radius it read, for the run at `neighbors` to reuse (0: not read).
+// The ball for the automatic radius (DenoiseParams::neighbors_noisy): `neighbors`, or more
+// where the noise fills much of that ball. bench/quality, "The ball size": the best ball grows
+// with the noise estimate over the k = 30 radius (45-60 points from about 0.35, 10-50 % lower
+// RMSE on the dense shapes); the checks that choose the base were fitted at k = 30, so the
+// larger ball is only kept where its run stays on the MCM base (denoise below). `radius`: the
+// `neighbors` radius it read, for the run at `neighbors` to reuse (0: not read).
 int grown_neighbors(const PointCloud& cloud, const DenoiseParams& p, float* radius) {
   *radius = 0.f;
   if (!reads_noisy_ball(p)) return p.neighbors;
